@@ -1,0 +1,32 @@
+# coopgen: derive -> generate -> simulate. Every target sets itself up in .venv.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+# sympy's CSE and set iteration must not vary between runs: generated/ is compared byte for byte.
+export PYTHONHASHSEED := 0
+
+.PHONY: setup generate test demo lint docs bench clean
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[derive,plots,test,docs]'
+	touch $@
+
+generate: setup
+	$(PY) -m derivation.generate
+
+test: setup
+	$(PY) -m ruff check .
+	$(PY) -m pytest
+
+demo: generate
+	$(PY) -m coopgen info paper-arm
+
+lint: setup
+	$(PY) -m ruff check .
+
+clean:
+	rm -rf $(VENV) build results .pytest_cache

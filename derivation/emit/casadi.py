@@ -1,0 +1,135 @@
+"""sympy -> CasADi: saved ``Function`` objects with named inputs and outputs.
+
+Expressions go through sympy's CSE first; each shared subexpression becomes one SX node, so the
+graph CasADi serialises is as small as the CSE made it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import casadi as ca
+import sympy as sp
+
+from ..system import DerivedSystem
+
+_FUNCS: dict[type, Callable] = {
+    sp.sin: ca.sin,
+    sp.cos: ca.cos,
+    sp.tan: ca.tan,
+    sp.exp: ca.exp,
+    sp.log: ca.log,
+    sp.asin: ca.asin,
+    sp.acos: ca.acos,
+    sp.atan: ca.atan,
+    sp.Abs: ca.fabs,
+}
+
+
+class SympyToCasadi:
+    """Translate sympy expressions over known symbols into CasADi SX, with memoisation."""
+
+    def __init__(self, symbols: dict[sp.Symbol, ca.SX]):
+        self.memo: dict[sp.Basic, ca.SX] = dict(symbols)
+
+    def __call__(self, e: sp.Basic) -> ca.SX:
+        hit = self.memo.get(e)
+        if hit is not None:
+            return hit
+        out = self._convert(e)
+        self.memo[e] = out
+        return out
+
+    def _convert(self, e: sp.Basic) -> ca.SX:
+        if e.is_Number or (e.is_number and not e.free_symbols):
+            return ca.SX(float(e))
+        if isinstance(e, sp.Symbol):
+            raise KeyError(f"symbol {e} has no CasADi counterpart")
+        if e.is_Add:
+            args = [self(x) for x in e.args]
+            out = args[0]
+            for x in args[1:]:
+                out = out + x
+            return out
+        if e.is_Mul:
+            args = [self(x) for x in e.args]
+            out = args[0]
+            for x in args[1:]:
+                out = out * x
+            return out
+        if e.is_Pow:
+            base, expo = e.args
+            b = self(base)
+            if expo == sp.Rational(1, 2):
+                return ca.sqrt(b)
+            if expo.is_Integer:
+                k = int(expo)
+                if k == 2:
+                    return b * b
+                return b**k if k > 0 else 1 / (b**-k)
+            return b ** self(expo)
+        if isinstance(e, sp.atan2):
+            return ca.atan2(self(e.args[0]), self(e.args[1]))
+        f = _FUNCS.get(type(e))
+        if f is not None:
+            return f(self(e.args[0]))
+        raise NotImplementedError(f"no CasADi translation for {type(e).__name__}: {e}")
+
+
+def to_casadi(exprs: list[sp.Matrix], symbols: dict[sp.Symbol, ca.SX]) -> list[ca.SX]:
+    """CSE over all matrices together, then translate; returns one SX per input matrix."""
+    flat = [x for m in exprs for x in m]
+    replacements, reduced = sp.cse(flat, order="canonical")
+    conv = SympyToCasadi(symbols)
+    for sym, sub in replacements:
+        conv.memo[sym] = conv(sub)
+    out, k = [], 0
+    for m in exprs:
+        entries = [conv(x) for x in reduced[k : k + len(m)]]
+        k += len(m)
+        out.append(ca.reshape(ca.vertcat(*entries), m.cols, m.rows).T if entries else ca.SX(m.rows, m.cols))
+    return out
+
+
+def system_functions(sys: DerivedSystem) -> dict[str, ca.Function]:
+    n, p = sys.n, len(sys.pi)
+    q, qd, v, a = (ca.SX.sym(s, n) for s in ("q", "qd", "v", "a"))
+    pi = ca.SX.sym("pi", p)
+    symbols: dict[sp.Symbol, ca.SX] = {}
+    for syms, sx in ((sys.q, q), (sys.qd, qd), (sys.v, v), (sys.a, a), (sys.pi, pi)):
+        for i, s in enumerate(syms):
+            symbols[s] = sx[i]
+    H, C, G, Y, pos, J, jdq = to_casadi(
+        [sys.H, sys.C, sys.G, sys.Y, sys.tool_position, sys.tool_jacobian, sys.tool_jdot_qd], symbols
+    )
+    qdd = ca.SX.sym("qdd", n)
+    tau = ca.SX.sym("tau", n)
+    return {
+        "H": ca.Function("H", [q, pi], [H], ["q", "pi"], ["H"]),
+        "C": ca.Function("C", [q, qd, pi], [C], ["q", "qd", "pi"], ["C"]),
+        "G": ca.Function("G", [q, pi], [G], ["q", "pi"], ["G"]),
+        "Y": ca.Function("Y", [q, qd, v, a], [Y], ["q", "qd", "v", "a"], ["Y"]),
+        "inverse_dynamics": ca.Function(
+            "inverse_dynamics", [q, qd, qdd, pi], [H @ qdd + C @ qd + G], ["q", "qd", "qdd", "pi"], ["tau"]
+        ),
+        "forward_dynamics": ca.Function(
+            "forward_dynamics",
+            [q, qd, tau, pi],
+            [ca.solve(H, tau - C @ qd - G)],
+            ["q", "qd", "tau", "pi"],
+            ["qdd"],
+        ),
+        "tool_position": ca.Function("tool_position", [q], [pos], ["q"], ["p"]),
+        "tool_jacobian": ca.Function("tool_jacobian", [q], [J], ["q"], ["J"]),
+        "tool_jdot_qd": ca.Function("tool_jdot_qd", [q, qd], [jdq], ["q", "qd"], ["Jdot_qd"]),
+    }
+
+
+def emit(sys: DerivedSystem, folder: Path) -> dict[str, dict[str, int]]:
+    """Save each Function as ``<name>.casadi``; return per-function operation counts."""
+    counts = {}
+    for name, f in system_functions(sys).items():
+        f.save(str(folder / f"{name}.casadi"))
+        counts[name] = {"instructions": int(f.n_instructions()), "nodes": int(f.n_nodes())}
+    return counts
