@@ -28,5 +28,9 @@ demo: generate
 lint: setup
 	$(PY) -m ruff check .
 
+# Execute the derivation notebooks (derivation/notebooks/*.py) into build/docs/ as .ipynb and HTML.
+docs: setup
+	$(PY) -m derivation.notebooks.build --out build/docs
+
 clean:
 	rm -rf $(VENV) build results .pytest_cache

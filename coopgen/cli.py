@@ -33,6 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     info = sub.add_parser("info", help="summarise a generated system")
     info.add_argument("system", choices=available_models() or None)
     info.set_defaults(run=_info)
+    from .commands import add_parsers
+
+    add_parsers(sub)  # simulate, reproduce
     args = parser.parse_args(argv)
     return args.run(args)
 

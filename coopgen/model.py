@@ -152,3 +152,35 @@ class Model:
         from .kinematics import inverse_kinematics
 
         return inverse_kinematics(self, as_vector(p, 3, "p"), None if q0 is None else self._q(q0, "q0"))
+
+    # --- cooperative systems -----------------------------------------------------------------
+    @property
+    def is_cooperative(self) -> bool:
+        return self.kind == "cooperative"
+
+    def arm_configurations(self, q: ArrayLike) -> list[Array]:
+        """Every arm's joint vector at reduced coordinates ``q`` (arm 1's joints); for a single
+        arm, ``[q]``. A ``q`` at which an arm cannot keep its contact raises ``ValueError``."""
+        qv = self._q(q, "q")
+        if not self.is_cooperative:
+            return [qv.copy()]
+        from .cooperative import arm_configurations
+
+        return arm_configurations(self, qv)
+
+    def distribute(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, squeeze: float = 0.0) -> list[Array]:
+        """Per-arm joint torques P_i whose reduced torque sum_i W_i^T P_i is ``tau``: the
+        minimum-norm split (equal sharing when the arms move alike), plus ``squeeze`` newtons of
+        internal force along the contact line (positive compresses the object), which adds no
+        reduced torque. For a single arm, ``[tau]``."""
+        qv, tv = self._q(q, "q"), self._q(tau, "tau")
+        self._q(qd, "qd")
+        if not np.isfinite(squeeze):
+            raise ValueError(f"squeeze: must be finite, got {squeeze!r}")
+        if not self.is_cooperative:
+            if squeeze != 0.0:
+                raise ValueError(f"squeeze = {squeeze}: {self.name!r} is one arm, it has no contact line")
+            return [tv.copy()]
+        from .cooperative import distribute
+
+        return distribute(self, qv, tv, float(squeeze))

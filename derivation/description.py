@@ -256,7 +256,7 @@ def _check_inertia(r: _Reader, where: str, raw: dict, v: dict[str, float]) -> No
     if eig[0] < -tol:
         raise r.fail(where, raw, f"inertia tensor is not positive semi-definite (eigenvalues {eig.tolist()})")
     # Principal moments of a real body satisfy the triangle inequality.
-    a, b, c = sorted(eig)
+    a, b, c = (float(x) for x in sorted(eig))  # plain floats read better in the message
     if a + b < c - tol:
         raise r.fail(
             where, raw, f"principal moments {[a, b, c]} break the triangle inequality ({a} + {b} < {c})"

@@ -10,7 +10,7 @@ and M_i = [[m 1, S(mc)^T], [S(mc), I_o]].
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import sympy as sp
 
@@ -56,6 +56,8 @@ class StandardDynamics:
     params: list[list[sp.Symbol]]
     H: sp.Matrix
     potential: sp.Expr
+    # dH/dp for each standard parameter p, built directly: differentiating the summed H is slow.
+    H_parts: dict[sp.Symbol, sp.Matrix] = field(default_factory=dict)
 
     @property
     def G(self) -> sp.Matrix:
@@ -66,15 +68,18 @@ def standard_dynamics(kin: ChainKinematics, gravity: float | sp.Expr) -> Standar
     n = len(kin.q)
     params = standard_symbols(n)
     H = sp.zeros(n, n)
+    parts: dict[sp.Symbol, sp.Matrix] = {}
     potential = sp.Integer(0)
     g = sp.nsimplify(gravity, rational=True) if not isinstance(gravity, sp.Basic) else gravity
     for i in range(n):
-        rt = kin.rotations[i].T
-        jb = sp.Matrix.vstack(rt * kin.origin_jacobian(i), rt * kin.angular_jacobian(i))
-        H += jb.T * spatial_inertia(params[i]) * jb
+        jb = kin.body_jacobian(i)
+        for k, p in enumerate(params[i]):
+            unit = [sp.Integer(1) if j == k else sp.Integer(0) for j in range(len(params[i]))]
+            parts[p] = jb.T * spatial_inertia(unit) * jb
+            H += p * parts[p]
         m, mc = params[i][0], sp.Matrix(params[i][1:4])
         potential += g * (m * kin.origins[i][2] + (kin.rotations[i] * mc)[2])
-    return StandardDynamics(q=kin.q, params=params, H=H, potential=potential)
+    return StandardDynamics(q=kin.q, params=params, H=H, potential=potential, H_parts=parts)
 
 
 def christoffel_matrix(H: sp.Matrix, q: list[sp.Symbol], qd: list[sp.Symbol]) -> sp.Matrix:

@@ -18,7 +18,9 @@ import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
+from . import errata
 from .description import DescriptionError, load_arm
+from .emit import c as emit_c
 from .emit import casadi as emit_casadi
 from .system import DerivedSystem, derive_arm
 
@@ -28,7 +30,11 @@ MODELS = Path(__file__).resolve().parent / "models"
 # Emitters run per system after the CasADi functions; each writes into the system's folder and
 # returns metadata to record. Later stages (C sources, errata) append themselves here.
 Emitter = Callable[[DerivedSystem, Path], dict]
-EMITTERS: list[tuple[str, Emitter]] = [("casadi", emit_casadi.emit)]
+EMITTERS: list[tuple[str, Emitter]] = [("casadi", emit_casadi.emit), ("c", emit_c.emit)]
+# Steps that run once after every system is written, with all derived systems and the output root
+# (the C example and Makefile in c/ cover every system).
+Finisher = Callable[[dict[str, DerivedSystem], Path], None]
+FINISHERS: list[tuple[str, Finisher]] = [("c", emit_c.finish), ("errata", errata.finish)]
 
 
 def _relative(path: Path) -> str:
@@ -90,6 +96,8 @@ def generate(out: Path, models: list[Path], log=print) -> None:
             index[sys_.name] = {"kind": sys_.kind, "source": sys_.source, "source_sha256": sys_.source_sha256}
             seconds = time.perf_counter() - t0
             log(f"  {sys_.name:<14} {sys_.kind:<12} n={sys_.n} p={len(sys_.pi)}  {seconds:6.1f} s")
+        for _label, finisher in FINISHERS:
+            finisher(derived, staging)
         (staging / "index.json").write_text(json.dumps(index, indent=2, sort_keys=True) + "\n")
         (staging / "README.md").write_text(
             "# generated/\n\nWritten by `make generate` from `derivation/models/`; do not edit.\n"

@@ -7,7 +7,8 @@ turned by the fixed ``joint.rpy`` (URDF order: R = Rz(yaw) Ry(pitch) Rx(roll)) a
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import sympy as sp
 
@@ -26,11 +27,21 @@ def rot_axis(axis: tuple[float, float, float], angle: sp.Expr) -> sp.Matrix:
     return sp.eye(3) + sp.sin(angle) * kx + (1 - sp.cos(angle)) * kx * kx
 
 
+def _cos_sin(angle: float) -> tuple[sp.Expr, sp.Expr]:
+    """cos and sin of a fixed angle: exact at multiples of 90 degrees (so a frame turned by pi stays
+    exactly axis-aligned), floats otherwise. Symbolic sin(3/10) factors never combine and make the
+    dynamics grow several-fold."""
+    k = round(angle / (math.pi / 2))
+    if abs(angle - k * math.pi / 2) < 1e-12:
+        return sp.cos(k * sp.pi / 2), sp.sin(k * sp.pi / 2)
+    return sp.Float(math.cos(angle)), sp.Float(math.sin(angle))
+
+
 def rot_rpy(rpy: tuple[float, float, float]) -> sp.Matrix:
-    r, p, y = (exact(v) for v in rpy)
-    rx = rot_axis((1.0, 0.0, 0.0), r)
-    ry = rot_axis((0.0, 1.0, 0.0), p)
-    rz = rot_axis((0.0, 0.0, 1.0), y)
+    (cr, sr), (cp, sp_), (cy, sy) = (_cos_sin(v) for v in rpy)
+    rx = sp.Matrix([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = sp.Matrix([[cp, 0, sp_], [0, 1, 0], [-sp_, 0, cp]])
+    rz = sp.Matrix([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
     return rz * ry * rx
 
 
@@ -46,6 +57,29 @@ class ChainKinematics:
     axes: list[sp.Matrix]  # joint i's axis in the world frame
     tool_position: sp.Matrix
     tool_jacobian: sp.Matrix
+    # Per joint, in its parent's frame: the fixed offset and the turn rpy * rot(axis, q_i); and the
+    # joint axis in link i's own frame (a turn about an axis leaves the axis where it is).
+    offsets: list[sp.Matrix] = field(default_factory=list)
+    local_rotations: list[sp.Matrix] = field(default_factory=list)
+    local_axes: list[sp.Matrix] = field(default_factory=list)
+
+    def body_jacobian(self, i: int) -> sp.Matrix:
+        """[v; w] of link i's frame origin, in link i's frame, as a 6 x n matrix of q'.
+
+        Built from the local transforms between joint j and link i only, never through the world
+        frame: R_i^T R_j would leave sin^2 + cos^2 of the joints before j unreduced and make H
+        several times larger than it is."""
+        n = len(self.q)
+        cols = [sp.zeros(6, 1) for _ in range(n)]
+        rot = sp.eye(3)  # link i <- link j
+        arm = sp.zeros(3, 1)  # from joint j's origin to link i's origin, in link i's frame
+        for j in range(i, -1, -1):
+            w = rot * self.local_axes[j]
+            cols[j] = sp.Matrix.vstack(w.cross(arm), w)
+            if j > 0:
+                rot = rot * self.local_rotations[j].T
+                arm = arm + rot * self.offsets[j]
+        return sp.Matrix.hstack(*cols)
 
     def origin_jacobian(self, i: int) -> sp.Matrix:
         return self.origins[i].jacobian(sp.Matrix(self.q))
@@ -65,13 +99,20 @@ def chain_kinematics(desc: ArmDescription, q: list[sp.Symbol] | None = None) -> 
     rot = sp.eye(3)
     pos = sp.zeros(3, 1)
     rotations, origins, axes = [], [], []
+    offsets, local_rotations, local_axes = [], [], []
     for i, link in enumerate(desc.links):
-        pos = pos + rot * sp.Matrix(link.joint_origin)
-        rot = rot * rot_rpy(link.joint_rpy)
-        axes.append(rot * sp.Matrix([exact(a) for a in link.joint_axis]))
-        rot = rot * rot_axis(link.joint_axis, q[i])
+        offset = sp.Matrix(link.joint_origin)
+        fixed = rot_rpy(link.joint_rpy)
+        axis = sp.Matrix([exact(a) for a in link.joint_axis])
+        local = fixed * rot_axis(link.joint_axis, q[i])
+        pos = pos + rot * offset
+        axes.append(rot * fixed * axis)
+        rot = rot * local
         rotations.append(rot)
         origins.append(pos)
+        offsets.append(offset)
+        local_rotations.append(local)
+        local_axes.append(axis)
     t = desc.tool_link
     tool = origins[t] + rotations[t] * sp.Matrix(desc.tool_point)
     return ChainKinematics(
@@ -81,4 +122,7 @@ def chain_kinematics(desc: ArmDescription, q: list[sp.Symbol] | None = None) -> 
         axes=axes,
         tool_position=tool,
         tool_jacobian=tool.jacobian(sp.Matrix(q)),
+        offsets=offsets,
+        local_rotations=local_rotations,
+        local_axes=local_axes,
     )

@@ -69,11 +69,10 @@ def linear_model(desc: ArmDescription, dyn: StandardDynamics) -> LinearModel:
 
 def _standard_model(desc: ArmDescription, dyn: StandardDynamics, values) -> LinearModel:
     geometry = desc.quantities
-    H = dyn.H.subs(geometry)
     G = dyn.G.subs(geometry)
     flat = [p for link in dyn.params for p in link]
     zero = {p: 0 for p in flat}
-    H_k = [H.diff(p).subs(zero) for p in flat]
+    H_k = [dyn.H_parts[p].subs(geometry) for p in flat]
     G_k = [G.diff(p).subs(zero) for p in flat]
     nominal = [float(sp.sympify(v).subs(geometry)) for link in values for v in link]
     return LinearModel(dyn.q, list(desc.parameterization.names), H_k, G_k, nominal)

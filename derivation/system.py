@@ -42,6 +42,9 @@ class DerivedSystem:
     base: BaseParameters
     gravity: float
     extra: dict[str, Any] = field(default_factory=dict)
+    # CasADi Functions built directly (cooperative systems): they join the Functions emitted from
+    # the sympy fields, and replace them when H is None (a reduction that is not symbolic).
+    functions: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n(self) -> int:

@@ -93,6 +93,8 @@ def to_casadi(exprs: list[sp.Matrix], symbols: dict[sp.Symbol, ca.SX]) -> list[c
 
 
 def system_functions(sys: DerivedSystem) -> dict[str, ca.Function]:
+    if sys.H is None:  # built directly in CasADi (a reduction through inverse kinematics)
+        return dict(sys.functions)
     n, p = sys.n, len(sys.pi)
     q, qd, v, a = (ca.SX.sym(s, n) for s in ("q", "qd", "v", "a"))
     pi = ca.SX.sym("pi", p)
@@ -123,6 +125,7 @@ def system_functions(sys: DerivedSystem) -> dict[str, ca.Function]:
         "tool_position": ca.Function("tool_position", [q], [pos], ["q"], ["p"]),
         "tool_jacobian": ca.Function("tool_jacobian", [q], [J], ["q"], ["J"]),
         "tool_jdot_qd": ca.Function("tool_jdot_qd", [q, qd], [jdq], ["q", "qd"], ["Jdot_qd"]),
+        **sys.functions,
     }
 
 

@@ -1,0 +1,355 @@
+"""Read and validate a cooperative system description (TOML): arms, one carried object, grasps.
+
+A cooperative file reuses serial-arm description files (``description = "paper-arm.toml"``, relative
+to the cooperative file) and places each arm's base in a common world frame. The object has a mass,
+a centre of mass and an inertia tensor about it in the object's own frame, and a nominal pose; each
+arm holds it through one grasp, ``rigid`` (no relative motion of the arm's last link and the
+object) or ``point`` (a spherical contact at the arm's tool point), at a point given in the object's
+frame. ``object.motion = "translation"`` states that the object only translates (the paper's
+reading of "no relative motion" for two 3-DoF arms; paper-notes).
+
+This module checks what the file alone decides: the fields, and the count of degrees of freedom of
+the closed chain. Whether the contacts can be reached and whether the nominal pose is singular is
+decided by the derivation (``cooperative.py``), which needs the arms' kinematics.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from .description import ArmDescription, DescriptionError, Parameterization, _check_inertia, _Reader, load_arm
+from .kinematics import rot_axis
+
+GRASP_KINDS = {"rigid": 6, "point": 3}  # constraint equations per grasp
+MOTIONS = {"free": 6, "translation": 3}  # coordinates of the object's pose
+
+
+@dataclass
+class ArmPlacement:
+    name: str
+    desc: ArmDescription
+    file: str  # as written in the cooperative file
+    origin: sp.Matrix  # base origin in the world frame (exact)
+    yaw: sp.Expr  # base heading about the vertical (exact)
+
+    @property
+    def R(self) -> sp.Matrix:
+        """World <- base rotation."""
+        return rot_axis((0.0, 0.0, 1.0), self.yaw)
+
+    @property
+    def n(self) -> int:
+        return self.desc.n
+
+
+@dataclass
+class Grasp:
+    arm: int  # index into arms
+    kind: str  # "rigid" | "point"
+    at: sp.Matrix  # the grasp point in the object's frame
+
+
+@dataclass
+class ObjectSpec:
+    mass: sp.Expr
+    com: sp.Matrix  # in the object's frame
+    inertia: dict[str, sp.Expr]  # about the CoM, object axes: xx, yy, zz, xy, xz, yz
+    motion: str  # "free" | "translation"
+    origin: sp.Matrix  # nominal position of the object's frame in the world frame
+    R: sp.Matrix  # nominal world <- object rotation
+
+
+@dataclass
+class CooperativeDescription:
+    path: Path
+    name: str
+    title: str
+    gravity: float
+    quantities: dict[sp.Symbol, sp.Rational]  # the arms' and the file's own, merged
+    symbols: dict[str, sp.Symbol]
+    arms: list[ArmPlacement]
+    obj: ObjectSpec
+    grasps: list[Grasp]  # grasps[i] belongs to arms[i]
+    parameterization: Parameterization
+    param_sets: dict[str, list[float]] = field(default_factory=dict)
+    friction_mu: float | None = None
+    sha256: str = ""
+
+    def fail(self, where: str, value: Any, why: str) -> DescriptionError:
+        return DescriptionError(f"{self.path}: field '{where}' = {value!r}: {why}")
+
+    def numeric(self, e: sp.Expr) -> float:
+        return float(sp.sympify(e).subs(self.quantities))
+
+
+def load_cooperative(path: str | Path) -> CooperativeDescription:
+    """Parse and validate a cooperative description; raise :class:`DescriptionError` on any fault."""
+    path = Path(path)
+    raw = path.read_bytes()
+    try:
+        data = tomllib.loads(raw.decode())
+    except tomllib.TOMLDecodeError as exc:
+        raise DescriptionError(f"{path}: not valid TOML: {exc}") from None
+    return parse_cooperative(data, path, hashlib.sha256(raw).hexdigest())
+
+
+def _angle(r: _Reader, value: Any, where: str) -> sp.Expr:
+    """An angle in radians: a number, or an expression such as "pi" or "pi/2" (kept exact)."""
+    if isinstance(value, str):
+        try:
+            e = sp.parse_expr(value, local_dict={"pi": sp.pi}, evaluate=True)
+        except Exception as exc:  # sympy raises many types for bad syntax
+            raise r.fail(where, value, f"not an angle expression ({exc.__class__.__name__})") from None
+        if e.free_symbols or not e.is_real:
+            raise r.fail(where, value, "expected a number of radians or an expression of pi")
+        return e
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise r.fail(where, value, "expected a number of radians or an expression of pi")
+    return sp.Rational(repr(float(value))) if isinstance(value, float) else sp.Integer(value)
+
+
+def _pose(r: _Reader, table: Any, where: str) -> tuple[sp.Matrix, tuple[sp.Expr, sp.Expr, sp.Expr]]:
+    if not isinstance(table, dict):
+        raise r.fail(where, table, "expected a table with origin and rpy")
+    origin = sp.Matrix(r.vec3(table, "origin", f"{where}.origin"))
+    rpy = table.get("rpy", [0, 0, 0])
+    if not isinstance(rpy, list) or len(rpy) != 3:
+        raise r.fail(f"{where}.rpy", rpy, "expected 3 angles (roll, pitch, yaw)")
+    angles = tuple(_angle(r, v, f"{where}.rpy[{i}]") for i, v in enumerate(rpy))
+    return origin, angles  # type: ignore[return-value]
+
+
+def _rotation(rpy: tuple[sp.Expr, sp.Expr, sp.Expr]) -> sp.Matrix:
+    roll, pitch, yaw = rpy
+    return rot_axis((0.0, 0.0, 1.0), yaw) * rot_axis((0.0, 1.0, 0.0), pitch) * rot_axis((1.0, 0.0, 0.0), roll)
+
+
+def _merge_quantities(
+    path: Path, own: dict[str, Any], arms: list[ArmPlacement]
+) -> tuple[dict[str, sp.Symbol], dict[sp.Symbol, sp.Rational]]:
+    """Arms loaded from the same file share their quantities (identical arms share parameters);
+    a name given two different values is an error, not a silent pick."""
+    symbols: dict[str, sp.Symbol] = {}
+    values: dict[sp.Symbol, sp.Rational] = {}
+    origin: dict[str, str] = {}
+    for arm in arms:
+        for sym, val in arm.desc.quantities.items():
+            if sym.name in symbols and values[symbols[sym.name]] != val:
+                raise DescriptionError(
+                    f"{path}: field 'arms' = {arm.file!r}: quantity {sym.name} = {float(val)} differs from "
+                    f"{float(values[symbols[sym.name]])} in {origin[sym.name]}; rename one of them"
+                )
+            symbols[sym.name] = sym
+            values[sym] = val
+            origin[sym.name] = arm.file
+    if not isinstance(own, dict):
+        raise DescriptionError(f"{path}: field 'quantities' = {own!r}: expected a table")
+    for key, value in own.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise DescriptionError(f"{path}: field 'quantities.{key}' = {value!r}: expected a finite number")
+        if key in symbols:
+            raise DescriptionError(
+                f"{path}: field 'quantities.{key}' = {value!r}: the name is already a quantity of "
+                f"{origin[key]}"
+            )
+        sym = sp.Symbol(key, real=True)
+        symbols[key] = sym
+        values[sym] = sp.Integer(value) if isinstance(value, int) else sp.Rational(repr(value))
+    return symbols, values
+
+
+def parse_cooperative(data: dict, path: Path, sha256: str = "") -> CooperativeDescription:
+    r0 = _Reader(path, {}, {})
+    kind = data.get("kind")
+    if kind != "cooperative":
+        raise r0.fail("kind", kind, "expected 'cooperative'")
+    name = r0.get(data, "name", "name")
+    if not isinstance(name, str) or not name:
+        raise r0.fail("name", name, "expected a non-empty string")
+    gravity = r0.get(data, "gravity", "gravity")
+    if isinstance(gravity, bool) or not isinstance(gravity, (int, float)) or not gravity >= 0:
+        raise r0.fail("gravity", gravity, "expected the magnitude of g along -z, a number >= 0")
+
+    arms = _arms(r0, data, path, float(gravity))
+    symbols, values = _merge_quantities(path, data.get("quantities", {}), arms)
+    r = _Reader(path, symbols, values)
+    obj = _object(r, data)
+    grasps = _grasps(r, data, arms)
+    _check_mobility(r, arms, obj, grasps)
+
+    from .description import _param_sets, _parameterization
+
+    param = _parameterization(r, r.get(data, "parameters", "parameters"), 0)
+    param_sets = _param_sets(r, data.get("param_sets", {}), len(param.names))
+    mu = None
+    if "friction" in data:
+        mu = r.get(data["friction"], "mu", "friction.mu")
+        if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not 0 < mu < math.inf:
+            raise r.fail("friction.mu", mu, "expected a friction coefficient > 0")
+        mu = float(mu)
+    return CooperativeDescription(
+        path=path,
+        name=name,
+        title=str(data.get("title", name)),
+        gravity=float(gravity),
+        quantities=values,
+        symbols=symbols,
+        arms=arms,
+        obj=obj,
+        grasps=grasps,
+        parameterization=param,
+        param_sets=param_sets,
+        friction_mu=mu,
+        sha256=sha256,
+    )
+
+
+def _arms(r: _Reader, data: dict, path: Path, gravity: float) -> list[ArmPlacement]:
+    raw = r.get(data, "arms", "arms")
+    if not isinstance(raw, list) or not raw:
+        raise r.fail("arms", raw, "expected a non-empty array of tables")
+    arms = []
+    for i, entry in enumerate(raw):
+        where = f"arms[{i}]"
+        if not isinstance(entry, dict):
+            raise r.fail(where, entry, "expected a table")
+        arm_name = r.get(entry, "name", f"{where}.name")
+        if not isinstance(arm_name, str) or not arm_name:
+            raise r.fail(f"{where}.name", arm_name, "expected a non-empty string")
+        file = r.get(entry, "description", f"{where}.description")
+        if not isinstance(file, str) or not (path.parent / file).is_file():
+            raise r.fail(f"{where}.description", file, f"no such file next to {path.name}")
+        desc = load_arm(path.parent / file)
+        if abs(desc.gravity - gravity) > 0:
+            raise r.fail(f"{where}.description", file, f"its gravity {desc.gravity} differs from {gravity}")
+        origin, rpy = _pose(_Reader(path, {}, {}), r.get(entry, "base", f"{where}.base"), f"{where}.base")
+        if rpy[0] != 0 or rpy[1] != 0:
+            # The arm was derived with gravity along its base's -z.
+            raise r.fail(
+                f"{where}.base.rpy", [str(a) for a in rpy], "only a turn about the vertical (yaw) is allowed"
+            )
+        arms.append(ArmPlacement(name=arm_name, desc=desc, file=file, origin=origin, yaw=rpy[2]))
+    names = [a.name for a in arms]
+    if len(set(names)) != len(names):
+        raise r.fail("arms[].name", names, "arm names must be unique")
+    return arms
+
+
+def _object(r: _Reader, data: dict) -> ObjectSpec:
+    raw = r.get(data, "object", "object")
+    if not isinstance(raw, dict):
+        raise r.fail("object", raw, "expected a table")
+    mass = r.expr(r.get(raw, "mass", "object.mass"), "object.mass")
+    if not r.number(mass) > 0:
+        raise r.fail("object.mass", raw["mass"], f"mass must be > 0 (evaluates to {r.number(mass)})")
+    com = sp.Matrix(r.vec3(raw, "com", "object.com"))
+    inertia_raw = r.get(raw, "inertia", "object.inertia")
+    if not isinstance(inertia_raw, dict):
+        raise r.fail("object.inertia", inertia_raw, "expected a table with xx, yy, zz[, xy, xz, yz]")
+    extra = sorted(set(inertia_raw) - {"xx", "yy", "zz", "xy", "xz", "yz"})
+    if extra:
+        raise r.fail(f"object.inertia.{extra[0]}", inertia_raw[extra[0]], "unknown inertia entry")
+    inertia = {}
+    for key in ("xx", "yy", "zz", "xy", "xz", "yz"):
+        value = (
+            r.get(inertia_raw, key, f"object.inertia.{key}")
+            if key in ("xx", "yy", "zz")
+            else inertia_raw.get(key, 0)
+        )
+        inertia[key] = r.expr(value, f"object.inertia.{key}")
+    _check_inertia(r, "object.inertia", inertia_raw, {k: r.number(v) for k, v in inertia.items()})
+    motion = raw.get("motion", "free")
+    if motion not in MOTIONS:
+        raise r.fail("object.motion", motion, f"expected one of {sorted(MOTIONS)}")
+    origin, rpy = _pose(r, r.get(raw, "nominal", "object.nominal"), "object.nominal")
+    return ObjectSpec(mass=mass, com=com, inertia=inertia, motion=motion, origin=origin, R=_rotation(rpy))
+
+
+def _grasps(r: _Reader, data: dict, arms: list[ArmPlacement]) -> list[Grasp]:
+    raw = r.get(data, "grasps", "grasps")
+    if not isinstance(raw, list) or not raw:
+        raise r.fail("grasps", raw, "expected a non-empty array of tables")
+    names = [a.name for a in arms]
+    by_arm: dict[int, Grasp] = {}
+    for i, entry in enumerate(raw):
+        where = f"grasps[{i}]"
+        if not isinstance(entry, dict):
+            raise r.fail(where, entry, "expected a table")
+        arm = r.get(entry, "arm", f"{where}.arm")
+        if arm not in names:
+            raise r.fail(f"{where}.arm", arm, f"no such arm (arms are {names})")
+        k = names.index(arm)
+        if k in by_arm:
+            raise r.fail(f"{where}.arm", arm, "this arm already has a grasp")
+        kind = r.get(entry, "type", f"{where}.type")
+        if kind not in GRASP_KINDS:
+            raise r.fail(f"{where}.type", kind, f"expected one of {sorted(GRASP_KINDS)}")
+        by_arm[k] = Grasp(arm=k, kind=kind, at=sp.Matrix(r.vec3(entry, "at", f"{where}.at")))
+    free = [names[k] for k in range(len(arms)) if k not in by_arm]
+    if free:
+        raise r.fail(
+            "grasps", [g.get("arm") for g in raw], f"arm {free[0]!r} holds nothing: every arm needs a grasp"
+        )
+    return [by_arm[k] for k in range(len(arms))]
+
+
+def mobility(arms: list[ArmPlacement], obj: ObjectSpec, grasps: list[Grasp]) -> int:
+    """Degrees of freedom of the closed chain when its constraints are independent (Gruebler)."""
+    coords = sum(a.n for a in arms) + MOTIONS[obj.motion]
+    return coords - sum(GRASP_KINDS[g.kind] for g in grasps)
+
+
+def _check_mobility(r: _Reader, arms: list[ArmPlacement], obj: ObjectSpec, grasps: list[Grasp]) -> None:
+    """The reduced coordinates are the first arm's joints, so the chain must have exactly n_1 DoF,
+    and the object's pose must follow from the first arm's joints alone."""
+    n1 = arms[0].n
+    dof = mobility(arms, obj, grasps)
+    kinds = [f"{arms[g.arm].name}: {g.kind}" for g in grasps]
+    counted = (
+        f"{' + '.join(str(a.n) for a in arms)} arm joints + {MOTIONS[obj.motion]} object coordinates "
+        f"({obj.motion}) - {' - '.join(str(GRASP_KINDS[g.kind]) for g in grasps)} grasp constraints = {dof}"
+    )
+    if dof < n1:
+        raise r.fail(
+            "grasps",
+            kinds,
+            f"over-constrains the chain: {counted} degrees of freedom, fewer than the {n1} joints of "
+            f"arm {arms[0].name!r} (a {min(a.n for a in arms)}-DoF arm cannot hold its part rigidly "
+            "and still follow the others)",
+        )
+    if dof > n1:
+        hint = '; state the object\'s motion (object.motion = "translation")' if obj.motion == "free" else ""
+        raise r.fail(
+            "grasps",
+            kinds,
+            f"leaves an uncontrolled coupled motion: {counted} degrees of freedom, more than the {n1} "
+            f"joints of arm {arms[0].name!r}{hint}",
+        )
+    if grasps[0].kind != "rigid" and obj.motion != "translation":
+        raise r.fail(
+            "grasps[0].type",
+            grasps[0].kind,
+            f"the object's orientation does not follow from the joints of arm {arms[0].name!r}: "
+            "its grasp must be rigid or the object's motion 'translation'",
+        )
+    for g in grasps[1:]:
+        arm = arms[g.arm]
+        if g.kind != "point" or arm.n != 3:
+            raise r.fail(
+                f"grasps[{g.arm}].type",
+                g.kind,
+                f"arm {arm.name!r} ({arm.n} joints) must follow the object through a point contact "
+                "with 3 joints (its 3 joints solve the 3 contact equations)",
+            )
+
+
+def rotation_numeric(R: sp.Matrix) -> np.ndarray:
+    return np.array(R.evalf(), dtype=float)
