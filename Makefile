@@ -22,8 +22,9 @@ test: setup
 	$(PY) -m ruff check .
 	$(PY) -m pytest
 
+# The paper's Figs. 2-7: (line, semicircle) x (adaptive, robust) on "paper", into results/.
 demo: generate
-	$(PY) -m coopgen info paper-arm
+	$(PY) -m coopgen reproduce --out results
 
 lint: setup
 	$(PY) -m ruff check .
@@ -31,6 +32,10 @@ lint: setup
 # Execute the derivation notebooks (derivation/notebooks/*.py) into build/docs/ as .ipynb and HTML.
 docs: setup
 	$(PY) -m derivation.notebooks.build --out build/docs
+
+# Per-call time of H, forward dynamics and Y: generated C (C loop, ctypes), CasADi, Pinocchio, lambdify.
+bench: setup
+	$(PY) bench/bench_dynamics.py
 
 clean:
 	rm -rf $(VENV) build results .pytest_cache

@@ -84,6 +84,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     rep.add_argument("--system", default="paper", help="generated system (default: %(default)s)")
     rep.add_argument("--dt", type=float, default=1e-4, help="RK4 step, s (default: %(default)s)")
     rep.add_argument("--no-plots", action="store_true", help="skip the PNG figures (no matplotlib needed)")
+    rep.add_argument(
+        "--logs", action="store_true", help="also write each run's log (log_<path>_<controller>.npz)"
+    )
     rep.set_defaults(run=_reproduce)
 
 
@@ -106,7 +109,12 @@ def _simulate_checked(args: argparse.Namespace) -> int:
         ctrl.lam = args.lam
     if args.kd is not None:
         ctrl.kd = args.kd
-    plant: str | list[float] = args.plant if args.plant in model.param_sets else _numbers(args.plant)
+    try:
+        plant: str | list[float] = args.plant if args.plant in model.param_sets else _numbers(args.plant)
+    except argparse.ArgumentTypeError as exc:
+        raise ValueError(
+            f"--plant: not a parameter set of {model.name!r} ({sorted(model.param_sets)}); {exc}"
+        ) from None
     torque = None
     if args.torque_disturbance:
         amp = args.torque_disturbance[0]
@@ -180,7 +188,9 @@ def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     t0 = time.perf_counter()
-    results = reproduce(args.out, system=args.system, dt=args.dt, plots=not args.no_plots)
+    results = reproduce(
+        args.out, system=args.system, dt=args.dt, plots=not args.no_plots, save_logs=args.logs
+    )
     print((args.out / "results.md").read_text())
     held = sum(c["holds"] for c in results["claims"])
     elapsed = time.perf_counter() - t0

@@ -85,7 +85,8 @@ def parameter_figure(log: SimulationLog, model: Model, title: str, path: str | F
             ax.set_xlabel("time (s)", fontsize=8)
     np.atleast_1d(axes).ravel()[0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    # Fixed margins: tight_layout over a dozen panels costs a second for the same picture.
+    fig.subplots_adjust(left=0.06, right=0.985, bottom=0.07, top=0.91, wspace=0.32, hspace=0.32)
     path = FilePath(path)
     fig.savefig(path)
     plt.close(fig)

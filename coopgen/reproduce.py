@@ -27,7 +27,7 @@ from .simulate import (
     reference_times,
     simulate,
 )
-from .trajectories import QuinticTimeLaw, joint_reference, paper_path
+from .trajectories import JointReference, QuinticTimeLaw, joint_reference, paper_path
 
 if TYPE_CHECKING:
     from .model import Model
@@ -92,13 +92,20 @@ def printed_regressor(model: Model) -> ca.Function | None:
 
 
 def run_cases(
-    model: Model, dt: float = DT, duration: float = DURATION, progress: bool = False
+    model: Model,
+    dt: float = DT,
+    duration: float = DURATION,
+    progress: bool = False,
+    references: dict[str, JointReference] | None = None,
 ) -> dict[str, dict[str, SimulationLog]]:
-    """The four runs of the paper, keyed path -> controller."""
+    """The four runs of the paper, keyed path -> controller. ``references``, if given, receives
+    the joint reference of each path (for reuse)."""
     steps, grid = reference_times(duration, dt)
     logs: dict[str, dict[str, SimulationLog]] = {}
     for path in PATHS:
         ref = joint_reference(model, paper_path(path), grid, QuinticTimeLaw())
+        if references is not None:
+            references[path] = ref
         logs[path] = {}
         for kind in CONTROLLERS:
             bar = ProgressBar(f"{model.name} {path:10s} {kind:8s}") if progress else None
@@ -111,23 +118,32 @@ def run_cases(
 
 
 def printed_bias(
-    model: Model, dt: float = DT, duration: float = DURATION, path: str = "line", progress: bool = False
+    model: Model,
+    dt: float = DT,
+    duration: float = DURATION,
+    path: str = "line",
+    progress: bool = False,
+    derived: dict[str, SimulationLog] | None = None,
+    reference: JointReference | None = None,
 ) -> dict[str, dict[str, Any]] | None:
     """Joint-1 steady error over the last second with the printed regressor as the controller's
     model (plant: the derived one), beside the same run with the derived regressor, and the
     static prediction e_1 = -g pi_12,eff / (K_D1 Lambda_1) that the printed y(1,12) = g implies
-    (pi_12,eff = the final pi_hat_12 for the adaptive law, pi0_12 + u_12 for the robust one)."""
+    (pi_12,eff = the final pi_hat_12 for the adaptive law, pi0_12 + u_12 for the robust one).
+    ``derived`` (by controller) and ``reference``: the runs with the derived regressor and the joint
+    reference of this path, if already computed."""
     printed = printed_regressor(model)
     if printed is None:
         return None
-    steps, grid = reference_times(duration, dt)
-    ref = joint_reference(model, paper_path(path), grid, QuinticTimeLaw())
+    ref = reference
+    if ref is None:
+        ref = joint_reference(model, paper_path(path), reference_times(duration, dt)[1], QuinticTimeLaw())
     out: dict[str, dict[str, Any]] = {}
     for kind in CONTROLLERS:
         ctrl = paper_controller(model, kind, path)
         bar = ProgressBar(f"{model.name} {path:10s} {kind:8s} (printed Y)") if progress else None
         log_p = simulate(model, ref, ctrl, duration=duration, dt=dt, regressor=printed, progress=bar)
-        log_d = simulate(model, ref, ctrl, duration=duration, dt=dt)
+        log_d = derived[kind] if derived is not None else simulate(model, ref, ctrl, duration=duration, dt=dt)
         final = log_p.t >= duration - FINAL_WINDOW - 1e-12
         e1 = np.degrees(log_p.e[final, 0])
         e1_d = np.degrees(log_d.e[final, 0])
@@ -152,7 +168,7 @@ def significant(x: float, digits: int = 4) -> float:
     return float(f"{x:.{digits}g}")
 
 
-def _claims(results: dict[str, Any]) -> list[dict[str, Any]]:
+def _claims(results: dict[str, Any], logs: dict[str, dict[str, SimulationLog]]) -> list[dict[str, Any]]:
     """The paper's claims (Section VIII), each decided by the measured figures."""
     claims = []
 
@@ -212,6 +228,16 @@ def _claims(results: dict[str, Any]) -> list[dict[str, Any]]:
             ratio < 2.0,
             f"largest ratio of per-joint RMS errors, line vs semicircle: {ratio:.3g}",
         )
+    for path in PATHS:
+        log = logs[path]["adaptive"]
+        at_1s = np.degrees(np.abs(log.e[np.searchsorted(log.t, 1.0)]))
+        last = np.degrees(np.abs(log.e[log.t >= log.t[-1] - FINAL_WINDOW - 1e-12]).max(axis=0))
+        add(
+            f"{path}: adaptive tracking converges (max |e| in the last second below |e| at 1 s, all joints)",
+            bool(np.all(last < at_1s)),
+            "last second / at 1 s (deg): "
+            + ", ".join(f"joint {j + 1}: {last[j]:.3g} / {at_1s[j]:.3g}" for j in range(len(last))),
+        )
     return claims
 
 
@@ -229,7 +255,12 @@ def summarise(logs: dict[str, dict[str, SimulationLog]]) -> dict[str, Any]:
 
 
 def reproduce(
-    out_dir: str | FilePath, system: str = "paper", dt: float = DT, plots: bool = True, progress: bool = True
+    out_dir: str | FilePath,
+    system: str = "paper",
+    dt: float = DT,
+    plots: bool = True,
+    progress: bool = True,
+    save_logs: bool = False,
 ) -> dict[str, Any]:
     """Run the four cases and the printed-regressor row on ``system``; write everything into
     ``out_dir``; return the content of results.json."""
@@ -239,7 +270,8 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     model = load_model(system)
-    logs = run_cases(model, dt=dt, progress=progress)
+    references: dict[str, JointReference] = {}
+    logs = run_cases(model, dt=dt, progress=progress, references=references)
     results: dict[str, Any] = {
         "system": model.name,
         "dt": dt,
@@ -255,7 +287,7 @@ def reproduce(
         },
     }
     results.update(summarise(logs))
-    bias = printed_bias(model, dt=dt, progress=progress)
+    bias = printed_bias(model, dt=dt, progress=progress, derived=logs["line"], reference=references["line"])
     results["printed_regressor"] = (
         {
             k: {
@@ -267,10 +299,11 @@ def reproduce(
         if bias is not None
         else None
     )
-    results["claims"] = _claims(results)
-    for path in PATHS:
-        for kind in CONTROLLERS:
-            logs[path][kind].save(out / f"log_{path}_{kind}.npz")
+    results["claims"] = _claims(results, logs)
+    if save_logs:
+        for path in PATHS:
+            for kind in CONTROLLERS:
+                logs[path][kind].save(out / f"log_{path}_{kind}.npz")
     if plots:
         try:
             from . import plots as plotting
@@ -317,8 +350,15 @@ def results_markdown(results: dict[str, Any]) -> str:
         lines.append("")
     lines += ["## The paper's claims, measured", "", "| claim | holds | evidence |", "|---|---|---|"]
     for c in results["claims"]:
-        lines.append(f"| {c['claim']} | {'yes' if c['holds'] else '**no**'} | {c['evidence']} |")
-    lines.append("")
+        claim, evidence = (c[k].replace("|", "\\|") for k in ("claim", "evidence"))
+        lines.append(f"| {claim} | {'yes' if c['holds'] else '**no**'} | {evidence} |")
+    held = sum(c["holds"] for c in results["claims"])
+    lines += [
+        "",
+        f"{held} of {len(results['claims'])} hold. Each row is decided by the figures above, with the "
+        "paper's gains and scenario; a **no** is a measured result, not an error of the run.",
+        "",
+    ]
     pr = results.get("printed_regressor")
     lines += ["## The printed appendix regressor as the controller's model", ""]
     if pr is None:

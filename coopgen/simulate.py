@@ -12,9 +12,12 @@ optional disturbances of Section VII:
   parameter (pi12 = m_o for "paper") grows by that much, the controller is not told;
 - a torque disturbance signal d(t) added at the joints.
 
-Integration is fixed-step RK4 on x = (q, q', pi_hat) (the estimates are part of the state). The
-control is either continuous (evaluated at every RK4 stage) or sampled at ``control_rate`` Hz with a
-zero-order hold of the torque and of the adaptation rate, as an embedded controller would run.
+Integration is fixed-step RK4 on x = (q, q', pi_hat) (the estimates are part of the state; with
+the projection box they are clamped to it after each step, where the projected flow would have
+stopped them). The control is either continuous (evaluated at every RK4 stage) or sampled at
+``control_rate`` Hz with a zero-order hold of the torque and of the adaptation rate, as an embedded
+controller would run. The log also holds every arm's joint torques for a cooperative system
+(Model.distribute's split).
 
 Two engines give the same numbers (tested): ``"casadi"`` composes controller, plant and adaptation
 law from the generated Functions into one RK4 step and evaluates chunks of steps with
@@ -184,8 +187,8 @@ class ProgressBar:
         filled = int(round(self.width * fraction))
         percent = int(100 * fraction)
         tty = getattr(self.stream, "isatty", lambda: False)()
-        if not tty and percent // 10 == self.last // 10 and fraction < 1:
-            return  # in a log file, one line per 10 %
+        if not tty and percent // 25 == self.last // 25 and fraction < 1:
+            return  # in a log file, one line per quarter
         self.last = percent
         bar = "#" * filled + "." * (self.width - filled)
         start, end = ("\r", "\n" if fraction >= 1 else "") if tty else ("", "\n")

@@ -135,7 +135,7 @@ def _object_pose(
     desc: CooperativeDescription, arm1: DerivedSystem, q1_nom: np.ndarray
 ) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     """The object's frame as a function of q (in frame 1): rotation R_o(q), origin p_o(q), and the
-    angular-velocity Jacobian J_w (frame 1) with w = J_w q'."""
+    6 x n Jacobian of its twist [v; w] in its own frame (v of its origin)."""
     R1, o1 = _frame1(desc)
     obj, grasp = desc.obj, desc.grasps[0]
     R_nom = R1.T * obj.R
@@ -144,27 +144,39 @@ def _object_pose(
     tool = arm1.tool_position
     if obj.motion == "translation":
         R_o = sp.simplify(R_nom)
-        J_w = sp.zeros(3, n)
-    else:  # rigid grasp by the first arm: the object turns with its tool link
-        arm_desc = desc.arms[0].desc
-        kin = chain_kinematics(arm_desc, q)
-        t = arm_desc.tool_link
-        R_t = kin.rotations[t].subs(arm_desc.quantities)
-        R_t_nom = np.array(R_t.subs(dict(zip(q, q1_nom))).evalf(), dtype=float)
-        R_rel = sp.Matrix(R_t_nom.T @ np.array(R_nom.evalf(), dtype=float))
-        R_rel = R_rel.applyfunc(lambda x: sp.Float(float(x)) if abs(float(x)) > 1e-15 else sp.Integer(0))
-        R_o = R_t * R_rel
-        J_w = kin.angular_jacobian(t).subs(arm_desc.quantities)
-    p_o = tool - R_o * grasp.at
-    return R_o, p_o, J_w
+        p_o = tool - R_o * grasp.at
+        return R_o, p_o, sp.Matrix.vstack(R_o.T * arm1.tool_jacobian, sp.zeros(3, n))
+    # Rigid grasp by the first arm: the object is one body with its tool link t, at the pose
+    # relative to the link that the nominal configuration gives. Its twist is the link's, moved:
+    # w_o = R_rel^T w_t, v_o = R_rel^T (v_t + w_t x p_rel), from the link's body Jacobian.
+    arm_desc = desc.arms[0].desc
+    kin = chain_kinematics(arm_desc, q)
+    t = arm_desc.tool_link
+    R_t = kin.rotations[t].subs(arm_desc.quantities)
+    o_t = kin.origins[t].subs(arm_desc.quantities)
+    R_t_nom = np.array(R_t.subs(dict(zip(q, q1_nom))).evalf(), dtype=float)
+    R_rel = R_t_nom.T @ np.array(R_nom.evalf(), dtype=float)
+    R_rel[np.abs(R_rel) < 1e-15] = 0.0
+    tool_local = np.array(
+        sp.Matrix(arm_desc.tool_point).subs(arm_desc.quantities).evalf(), dtype=float
+    ).ravel()
+    at = np.array(grasp.at.subs(desc.quantities).evalf(), dtype=float).ravel()
+    p_rel = tool_local - R_rel @ at  # the object's origin in the link frame
+    J_b = sp.Matrix.vstack(R_t.T * o_t.jacobian(sp.Matrix(q)), R_t.T * kin.angular_jacobian(t))
+    J_b = J_b.applyfunc(sp.trigsimp)
+    skew_p = np.array([[0, -p_rel[2], p_rel[1]], [p_rel[2], 0, -p_rel[0]], [-p_rel[1], p_rel[0], 0]])
+    A = np.block([[R_rel.T, -R_rel.T @ skew_p], [np.zeros((3, 3)), R_rel.T]])
+    A_s = sp.Matrix(6, 6, lambda i, j: sp.Float(A[i, j]) if A[i, j] != 0 else sp.Integer(0))
+    R_rel_s = sp.Matrix(3, 3, lambda i, j: sp.Float(R_rel[i, j]) if R_rel[i, j] != 0 else sp.Integer(0))
+    p_rel_s = sp.Matrix([sp.Float(x) if x != 0 else sp.Integer(0) for x in p_rel])
+    R_o = R_t * R_rel_s
+    p_o = o_t + R_t * p_rel_s
+    return R_o, p_o, (A_s * J_b).applyfunc(sp.expand)
 
 
-def _object_raw(desc: CooperativeDescription, R_o, p_o, J_w, q) -> list[RawPart]:
+def _object_raw(desc: CooperativeDescription, R_o, p_o, J_xi, q) -> list[RawPart]:
     """The object's ten standard parameters about its frame origin and their X, G contributions."""
     obj = desc.obj
-    n = len(q)
-    J_v = p_o.jacobian(sp.Matrix(q))
-    J_xi = sp.Matrix.vstack(R_o.T * J_v, R_o.T * J_w)
     m, c = obj.mass, obj.com
     i = obj.inertia
     ic = sp.Matrix([[i["xx"], i["xy"], i["xz"]], [i["xy"], i["yy"], i["yz"]], [i["xz"], i["yz"], i["zz"]]])
@@ -184,7 +196,7 @@ def _object_raw(desc: CooperativeDescription, R_o, p_o, J_w, q) -> list[RawPart]
         else:
             potential = sp.Integer(0)
         G = sp.Matrix([sp.expand(sp.diff(potential, qk)) for qk in q])
-        out.append(RawPart(f"object {label}", polys[k], X if X != sp.zeros(n, n) else sp.zeros(n, n), G))
+        out.append(RawPart(f"object {label}", polys[k], X, G))
     return out
 
 
@@ -280,7 +292,7 @@ def derive_cooperative(path: Path, source: str, derived: dict[str, DerivedSystem
     if list(arm1.q) != q:
         raise DescriptionError(f"{path}: arm {desc.arms[0].name!r}: unexpected joint symbols {arm1.q}")
 
-    R_o, p_o, J_w = _object_pose(desc, arm1, q_nom[0])
+    R_o, p_o, J_xi = _object_pose(desc, arm1, q_nom[0])
     R1, o1 = _frame1(desc)
 
     followers = []
@@ -298,7 +310,7 @@ def derive_cooperative(path: Path, source: str, derived: dict[str, DerivedSystem
     for f in followers:
         if f.identity:
             raw += _arm_raw(desc, f.index, f.system)
-    raw += _object_raw(desc, R_o, p_o, J_w, q)
+    raw += _object_raw(desc, R_o, p_o, J_xi, q)
     K = len(desc.parameterization.names)
     n = arm1.n
     H_k = [sp.zeros(n, n) for _ in range(K)]

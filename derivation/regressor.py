@@ -13,6 +13,7 @@ form. Two parameterisations are supported:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 import sympy as sp
@@ -175,8 +176,10 @@ class BaseParameters:
 
 
 def _fmt(c: float) -> str:
-    r = sp.nsimplify(c, rational=True, tolerance=1e-12)
-    return str(r) if abs(float(r) - c) < 1e-12 else repr(c)
+    # A short fraction (9/20, 481/225) where the coefficient is one; otherwise decimals, not a
+    # rational approximation such as 164628356613/748212015382 that reads as exact and is not.
+    r = Fraction(c).limit_denominator(10_000)
+    return str(r) if abs(float(r) - c) < 1e-12 * max(1.0, abs(c)) else f"{c:.12g}"
 
 
 def _term(c: float, name: str) -> str:

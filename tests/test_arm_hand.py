@@ -227,3 +227,19 @@ def test_planar_tool_point_hand(planar):
         x = PL1 * np.cos(q[0]) + PL2 * np.cos(q[0] + q[1])
         z = PL1 * np.sin(q[0]) + PL2 * np.sin(q[0] + q[1])
         np.testing.assert_allclose(planar.tool_position(q), [x, 0.0, z], rtol=0, atol=TOL)
+
+
+def test_paper_base_parameters_follow_from_the_hand_regressor(paper):
+    """In the hand regressor pi3's column is pi2's and pi7's is pi6's, and nothing else is
+    dependent: six base parameters, pi2 + pi3 and pi6 + pi7 among them."""
+    Y = np.vstack([paper_Y(*s) for s in _states(3, 7, count=40)])
+    assert np.linalg.matrix_rank(Y, tol=1e-9 * np.linalg.norm(Y, 2)) == 6
+    base = paper.meta["base_parameters"]
+    assert base["rank"] == 6
+    assert base["expressions"] == ["pi1", "pi2 + pi3", "pi4", "pi5", "pi6 + pi7", "pi8"]
+
+
+def test_planar_textbook_parameters_are_all_identifiable(planar):
+    Y = np.vstack([spong_Y(*s) for s in _states(2, 8, count=40)])
+    assert np.linalg.matrix_rank(Y, tol=1e-9 * np.linalg.norm(Y, 2)) == 5
+    assert planar.meta["base_parameters"]["expressions"] == planar.param_names

@@ -15,6 +15,7 @@ from derivation.generate import main as generate_main
 
 MAX_LINES_PER_FILE = 40
 MAX_LINES = 400
+MAX_WIDTH = 200  # a saved CasADi Function is one very long line
 
 
 def _tree(root: Path) -> dict[str, bytes]:
@@ -30,12 +31,12 @@ def _as_text(data: bytes) -> str | None:
         return None
 
 
-def _differences(expected: Path, actual: Path) -> list[str]:
+def _differences(expected: Path, actual: Path, labels: tuple[str, str]) -> list[str]:
     """What differs between two trees, readably: files only in one, a unified diff of each differing
     text file (cut short), the names of differing binary files."""
     a, b = _tree(expected), _tree(actual)
-    out = [f"only in {expected}: {name}" for name in sorted(set(a) - set(b))]
-    out += [f"only in {actual}: {name}" for name in sorted(set(b) - set(a))]
+    out = [f"only in the {labels[0]} tree ({expected}): {name}" for name in sorted(set(a) - set(b))]
+    out += [f"only in the {labels[1]} tree ({actual}): {name}" for name in sorted(set(b) - set(a))]
     for name in sorted(set(a) & set(b)):
         if a[name] == b[name]:
             continue
@@ -45,9 +46,16 @@ def _differences(expected: Path, actual: Path) -> list[str]:
             continue
         diff = list(
             difflib.unified_diff(
-                ta.splitlines(), tb.splitlines(), f"{expected.name}/{name}", f"{actual.name}/{name}", lineterm=""
+                ta.splitlines(),
+                tb.splitlines(),
+                f"{labels[0]}/{name}",
+                f"{labels[1]}/{name}",
+                lineterm="",
             )
         )
+        diff = [
+            d if len(d) <= MAX_WIDTH else f"{d[:MAX_WIDTH]}... (+{len(d) - MAX_WIDTH} chars)" for d in diff
+        ]
         if len(diff) > MAX_LINES_PER_FILE:
             diff = diff[:MAX_LINES_PER_FILE] + [f"... ({len(diff) - MAX_LINES_PER_FILE} more diff lines)"]
         out += diff
@@ -57,7 +65,7 @@ def _differences(expected: Path, actual: Path) -> list[str]:
 
 
 def test_committed_generated_is_what_generation_writes(fresh_generation):
-    problems = _differences(GENERATED, fresh_generation.first)
+    problems = _differences(GENERATED, fresh_generation.first, ("committed", "fresh"))
     assert not problems, (
         "generated/ differs from a fresh generation of derivation/models/:\n"
         + "\n".join(problems)
@@ -66,9 +74,8 @@ def test_committed_generated_is_what_generation_writes(fresh_generation):
 
 
 def test_generation_is_deterministic(fresh_generation):
-    first, second = _tree(fresh_generation.first), _tree(fresh_generation.second)
-    assert len(first) > 0
-    problems = _differences(fresh_generation.first, fresh_generation.second)
+    assert (fresh_generation.first / "index.json").is_file()
+    problems = _differences(fresh_generation.first, fresh_generation.second, ("first", "second"))
     assert not problems, "two generations of the same descriptions differ:\n" + "\n".join(problems)
 
 
@@ -83,7 +90,9 @@ def test_failed_generation_leaves_the_output_untouched(tmp_path, capsys):
     bad = tmp_path / "zz-bad.toml"
     text = (MODELS / "paper-arm.toml").read_text()
     assert text.count('mass = "m3"') == 1
-    bad.write_text(text.replace('name = "paper-arm"', 'name = "bad-arm"').replace('mass = "m3"', "mass = -1.0"))
+    bad.write_text(
+        text.replace('name = "paper-arm"', 'name = "bad-arm"').replace('mass = "m3"', "mass = -1.0")
+    )
 
     code = generate_main(["--out", str(out), str(MODELS / "planar-2link.toml"), str(bad)])
 
@@ -110,6 +119,8 @@ def test_runtime_imports_no_sympy():
         print(sorted(m for m in sys.modules if m == "sympy" or m.startswith("sympy.")))
         """
     )
-    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]", f"coopgen imported sympy: {done.stdout}"

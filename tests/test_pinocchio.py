@@ -80,3 +80,24 @@ def test_general_arm_regressor_agrees_with_pinocchio(pinocchio_arm, evaluate_man
     worst = float(np.abs(ours - theirs).max())
     print(f"\ngeneral-3dof: worst |Y(q, qd, qd, qdd) - Pinocchio regressor| = {worst:.2e}")
     assert worst <= TOL
+
+
+def test_general_arm_base_parameters_match_pinocchios_regressor(pinocchio_arm):
+    """The number of base parameters and the columns that never act, from Pinocchio's regressor."""
+    model = load_model("general-3dof")
+    arm = pinocchio_arm("general-3dof")
+    q, qd, qdd = _states(model.n, 13)
+    Yp = np.vstack(
+        [
+            pin.computeJointTorqueRegressor(arm.model, arm.data, x, xd, xdd).copy()
+            for x, xd, xdd in zip(q, qd, qdd)
+        ]
+    )
+    base = model.meta["base_parameters"]
+    assert (
+        np.linalg.matrix_rank(Yp, tol=1e-9 * np.linalg.norm(Yp, 2))
+        == base["rank"]
+        == len(base["expressions"])
+    )
+    zero = [model.param_names[j] for j in range(model.n_params) if np.abs(Yp[:, j]).max() < 1e-12]
+    assert base["zero_columns"] == zero

@@ -4,7 +4,8 @@ printed regressor's bias, divergence handling, sampled control and the disturban
 Cost: the paper's four 3 s runs at dt = 1e-4 are shared by the tests (one module fixture); the
 dt-halving test adds the same four at dt = 5e-5. The engine-agreement test uses 0.05 s at
 dt = 1e-3 (the plain Python loop is slow), which is enough: it compares the two evaluations of
-the same step, not long-time behaviour.
+the same step, not long-time behaviour. The 6 s convergence runs use dt = 2e-4, where RK4 still
+holds the energy identity to 1e-6 of V(0).
 """
 
 from __future__ import annotations
@@ -94,26 +95,35 @@ def test_composed_step_equals_plain_python_loop(model, monkeypatch, label, make,
 
 # --- adaptive: Lyapunov and convergence ------------------------------------------------------
 @pytest.mark.parametrize("path", ["line", "semicircle"])
-def test_adaptive_lyapunov_never_increases_and_errors_decay(model, cases, path):
+def test_adaptive_lyapunov_never_increases(model, cases, path):
+    """The paper's scenario (pi_hat(0) = table3, box [table2, table3])."""
     log = cases[path]["adaptive"]
     ctrl = paper_controller(model, "adaptive", path)
     V = log.V
     assert V[0] > 0.1  # pi_hat(0) = table3 is far from the truth
-    # V' = -W <= 0 (Eq. 22); with the projection V' <= -W. Integration error of RK4 is far below 1e-9 V(0).
+    # V' = -W <= 0 (Eq. 22); with the projection V' <= -W. RK4's error is far below 1e-9 V(0).
     assert np.diff(V).max() <= 1e-9 * V[0]
     assert np.max(V - V[0] + _integral(_W(log, ctrl), DT)) <= 1e-6 * V[0]
-    at_1s = np.abs(log.e[np.searchsorted(log.t, 1.0)])
-    last = np.abs(log.e[log.t >= 2.0]).max(axis=0)
-    assert np.all(last < at_1s), (last, at_1s)
 
 
-def test_adaptive_without_projection_satisfies_the_energy_identity(model, line_ref):
-    """Without the box, V(t) - V(0) = -int_0^t W exactly (Eq. 22), up to the quadrature."""
-    ctrl = paper_controller(model, "adaptive", "line", projection=False)
-    log = simulate(model, line_ref, ctrl, dt=DT)
-    gap = log.V - log.V[0] + _integral(_W(log, ctrl), DT)
+@pytest.mark.parametrize("path", ["line", "semicircle"])
+def test_adaptive_law_alone_satisfies_eq_22_and_the_error_decays(model, path):
+    """Eqs. 11-21 without the box, 6 s (the motion ends at 2 s), dt = 2e-4: V(t) - V(0) = -int W
+    (Eq. 22), and every joint's error over the last second is below its value at 1 s.
+
+    Not on the paper's 3 s runs with the box: there the true pi sits on the box's lower corner
+    (table2), the estimates of pi6..pi8 stop on it and the excess of pi12 (1.1 vs 0.5, which
+    shares their gravity columns) drains only through K_pi,12 = 8, so on "paper" the errors of
+    joints 2 and 3 over 2..3 s exceed their values at 1 s; results.md reports that as measured."""
+    dt, duration = 2e-4, 6.0
+    ctrl = paper_controller(model, "adaptive", path, projection=False)
+    log = simulate(model, paper_path(path), ctrl, duration=duration, dt=dt)
+    gap = log.V - log.V[0] + _integral(_W(log, ctrl), dt)
     assert np.abs(gap).max() < 1e-6 * log.V[0]
     assert np.diff(log.V).max() <= 1e-9 * log.V[0]
+    at_1s = np.abs(log.e[np.searchsorted(log.t, 1.0)])
+    last = np.abs(log.e[log.t >= duration - 1.0]).max(axis=0)
+    assert np.all(last < at_1s), (last, at_1s)
 
 
 def test_flipping_the_adaptation_law_breaks_it(model, cases, line_ref):
@@ -187,11 +197,11 @@ def test_halving_dt_changes_no_reported_figure_in_its_third_digit(model, cases):
 
 
 # --- the printed appendix regressor ----------------------------------------------------------
-def test_printed_regressor_leaves_a_steady_bias_on_joint_1(model):
+def test_printed_regressor_leaves_a_steady_bias_on_joint_1(model, cases):
     printed = model.folder / "printed_Y.casadi"
     if not printed.exists():
         pytest.skip(f"{model.name} has no printed_Y.casadi")
-    bias = printed_bias(model, dt=DT)
+    bias = printed_bias(model, dt=DT, derived=cases["line"])
     for row in bias.values():
         mean = row["joint1_mean_error_deg"]
         # Steady: nearly constant over the last second, far from the derived model's error, and what
@@ -303,3 +313,60 @@ def test_everything_but_the_figures_runs_without_matplotlib():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "plots need matplotlib" in out
+
+
+def test_per_arm_torques_are_the_models_split(model, cases):
+    log = cases["line"]["adaptive"]
+    if not getattr(model, "is_cooperative", False):
+        assert log.tau_arms is None
+        return
+    assert log.tau_arms.shape == (len(log.t), sum(a["n_joints"] for a in model.meta["cooperative"]["arms"]))
+    for k in range(0, len(log.t), 3001):
+        assert np.allclose(log.tau_arms[k], np.concatenate(model.distribute(log.q[k], log.qd[k], log.tau[k])))
+    if model.name == "paper":  # both arms move alike: equal sharing
+        assert np.allclose(log.tau_arms[:, :3], log.tau / 2) and np.allclose(log.tau_arms[:, 3:], log.tau / 2)
+
+
+def test_reproduce_writes_figures_json_and_markdown(tmp_path, model):
+    """End to end at a coarse dt = 5e-4 (this checks the outputs, not the figures' accuracy)."""
+    from coopgen.reproduce import reproduce
+
+    results = reproduce(tmp_path, system=model.name, dt=5e-4, progress=False)
+    written = json.loads((tmp_path / "results.json").read_text())
+    assert written["line"]["adaptive"] == results["line"]["adaptive"]
+    for path in ("line", "semicircle"):
+        for kind in ("adaptive", "robust"):
+            figures = written[path][kind]
+            for key in ("max_abs_error_deg", "rms_error_deg", "final_abs_error_deg", "max_abs_torque"):
+                assert len(figures[key]) == 3 and all(x >= 0 for x in figures[key])
+            assert figures["rms_error_deg"] <= figures["max_abs_error_deg"]
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert len(pngs) == 10 and {f"fig{k}" for k in range(2, 8)} <= {p.split("_")[0] for p in pngs}
+    md = (tmp_path / "results.md").read_text()
+    # The RMS claim of each path, decided again here from the figures.
+    for path in ("line", "semicircle"):
+        a, r = written[path]["adaptive"]["rms_error_deg"], written[path]["robust"]["rms_error_deg"]
+        holds = all(x < y for x, y in zip(a, r))
+        row = next(line for line in md.splitlines() if line.startswith(f"| {path}: adaptive tracks better"))
+        assert row.split(" | ")[1] == ("yes" if holds else "**no**")
+    assert ("printed appendix regressor" in md) and (written["printed_regressor"] is not None) == (
+        (model.folder / "printed_Y.casadi").exists()
+    )
+
+
+def test_progress_bar_appears_only_on_long_runs():
+    import io
+
+    from coopgen.simulate import ProgressBar
+
+    quiet = io.StringIO()
+    bar = ProgressBar("short", after=60.0, stream=quiet)
+    for k in range(1, 11):
+        bar(k / 10)
+    assert quiet.getvalue() == ""
+    shown = io.StringIO()
+    bar = ProgressBar("long", after=0.0, stream=shown)
+    for k in range(1, 11):
+        bar(k / 10)
+    lines = shown.getvalue().splitlines()
+    assert lines[-1].startswith("long [") and "100%" in lines[-1] and 2 <= len(lines) <= 5

@@ -160,3 +160,14 @@ def test_path_through_a_singularity_is_rejected_with_time_and_point(arm):
     # Even a tiny threshold rejects it: on the axis itself (t = T/2, a grid point) det J is zero.
     with pytest.raises(TrajectoryError):
         joint_reference(arm, LinePath(a, b), t, singular_tol=1e-9)
+
+
+def test_cli_rejects_a_path_before_running(capsys):
+    from coopgen.cli import main
+
+    code = main(
+        ["simulate", "--system", "paper-arm", "--waypoints", "0.4,-0.3,0.3; 1.5,0,0.5", "--dt", "1e-3"]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "leaves the workspace at t = " in err and "p = (" in err

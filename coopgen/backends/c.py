@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -46,8 +47,6 @@ FUNCTIONS: dict[str, tuple[str, list[tuple[str, str]], list[tuple[str, str]]]] =
 ADAPTIVE_ARGS = ("q", "qd", "q_des", "qd_des", "qdd_des", "pi_hat", "lam", "kd", "kpi", "pi_lo", "pi_hi")
 ROBUST_ARGS = ("q", "qd", "q_des", "qd_des", "qdd_des", "pi0", "rho", "eps", "lam", "kd", "norm_bound")
 ERR_SINGULAR = -100
-
-_double_p = ctypes.POINTER(ctypes.c_double)
 
 
 class CompilerError(RuntimeError):
@@ -103,7 +102,57 @@ def build_library(source: Path, header: Path) -> Path:
     return lib
 
 
+class _Entry:
+    """One C function with its argument buffers: inputs are copied into fixed arrays whose
+    addresses are taken once (taking an array's address costs more than the call itself)."""
+
+    def __init__(self, fn: Any, name: str, args: list[tuple[str, int | None]], shapes: dict[str, tuple]):
+        self.fn = fn
+        self.name = name
+        self.names = [a for a, _ in args]
+        self.buffers: dict[str, np.ndarray] = {}
+        self.flat: dict[str, np.ndarray] = {}
+        self.addresses: list[int | None] = []
+        for arg, _ in args:
+            shape = shapes.get(arg)
+            if shape is None:  # an int flag
+                self.addresses.append(None)
+                continue
+            buf = np.zeros(shape)
+            self.buffers[arg] = buf
+            self.flat[arg] = buf.reshape(-1)
+            self.addresses.append(buf.ctypes.data)
+
+    def load(self, arg: str, x: Any) -> None:
+        buf = self.flat[arg]
+        try:
+            if len(x) != buf.size:
+                raise ValueError
+            buf[:] = x
+        except (TypeError, ValueError):
+            arr = np.asarray(x, dtype=float).reshape(-1)
+            if arr.size != buf.size:
+                raise ValueError(
+                    f"{self.name}: argument {arg!r} has {arr.size} entries, expected {buf.size}"
+                ) from None
+            buf[:] = arr
+
+    def error(self, code: int) -> ValueError:
+        if code == ERR_SINGULAR:
+            return ValueError(f"{self.name}: H(q) is singular for these parameters (C error {code})")
+        k = -code
+        if 1 <= k <= len(self.names):
+            return ValueError(
+                f"{self.name}: argument {self.names[k - 1]!r} is invalid: non-finite or out of range "
+                f"(C error {code})"
+            )
+        return ValueError(f"{self.name}: C error {code}")
+
+
 class CBackend:
+    """The compiled C of one system. Each thread gets its own argument buffers, so calls from
+    several threads do not interfere."""
+
     name = "c"
 
     def __init__(self, folder: Path, meta: dict[str, Any]):
@@ -120,52 +169,59 @@ class CBackend:
                 raise FileNotFoundError(f"{path} is missing: run `make generate`")
         self.library_path = build_library(source, header)
         self.lib = ctypes.CDLL(str(self.library_path))
-        self._sizes = {"n": self.n, "p": self.p, "nn": self.n * self.n, "np": self.n * self.p, "3": 3}
-        self._sizes["3n"] = 3 * self.n
-        self._shapes = {
-            "n": (self.n, 1),
-            "p": (self.p, 1),
-            "nn": (self.n, self.n),
-            "np": (self.n, self.p),
-            "3": (3, 1),
-            "3n": (3, self.n),
-        }
-        self._functions = {}
+        self._local = threading.local()
+        self._local.entries = self._make_entries()  # built now: a missing symbol fails at load
+
+    @property
+    def _entries(self) -> dict[str, _Entry]:
+        entries = getattr(self._local, "entries", None)
+        if entries is None:
+            entries = self._local.entries = self._make_entries()
+        return entries
+
+    def _make_entries(self) -> dict[str, _Entry]:
+        n, p = self.n, self.p
+        shape_of = {"n": (n,), "p": (p,), "nn": (n, n), "np": (n, p), "3": (3,), "3n": (3, n)}
+        # outputs in the CasADi backend's shapes: vectors as columns
+        out_shape = {"n": (n, 1), "p": (p, 1), "nn": (n, n), "np": (n, p), "3": (3, 1), "3n": (3, n)}
+        entries: dict[str, _Entry] = {}
         for name, (suffix, ins, outs) in FUNCTIONS.items():
-            f = getattr(self.lib, f"{self.prefix}_{suffix}")
-            f.argtypes = [ctypes.c_void_p] * (len(ins) + len(outs))
-            f.restype = ctypes.c_int
-            self._functions[name] = (f, ins, outs)
-        self._adaptive = getattr(self.lib, f"{self.prefix}_adaptive_step")
-        self._adaptive.argtypes = [ctypes.c_void_p] * 13
-        self._adaptive.restype = ctypes.c_int
-        self._robust = getattr(self.lib, f"{self.prefix}_robust_step")
-        self._robust.argtypes = [ctypes.c_void_p] * 10 + [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
-        self._robust.restype = ctypes.c_int
+            shapes = {a: shape_of[s] for a, s in ins} | {a: out_shape[s] for a, s in outs}
+            entries[name] = self._entry(suffix, name, ins + outs, shapes)
+        adaptive = list(zip(ADAPTIVE_ARGS, ("n",) * 5 + ("p", "n", "n", "p", "p", "p"))) + [("tau", "n")]
+        adaptive.append(("pi_hat_dot", "p"))
+        robust = list(zip(ROBUST_ARGS[:-1], ("n",) * 5 + ("p", "p", "p", "n", "n")))
+        robust += [("norm_bound", None), ("tau", "n"), ("u", "p")]
+        for name, args in (("adaptive_step", adaptive), ("robust_step", robust)):
+            shapes = {a: shape_of[s] for a, s in args if s is not None}
+            entries[name] = self._entry(name, name, args, shapes)
+        return entries
+
+    def _entry(self, suffix: str, name: str, args: list, shapes: dict[str, tuple]) -> _Entry:
+        fn = getattr(self.lib, f"{self.prefix}_{suffix}")
+        fn.argtypes = [ctypes.c_int if shapes.get(a) is None else ctypes.c_void_p for a, _ in args]
+        fn.restype = ctypes.c_int
+        return _Entry(fn, name, args, shapes)
 
     def functions(self) -> list[str]:
-        return sorted(self._functions)
+        return sorted(FUNCTIONS)
 
-    def _vector(self, x: Any, size: str, fn: str, arg: str) -> np.ndarray:
-        arr = np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
-        if arr.size != self._sizes[size]:
-            raise ValueError(f"{fn}: argument {arg!r} has {arr.size} entries, expected {self._sizes[size]}")
-        return arr
-
-    def call(self, name: str, *args: np.ndarray) -> np.ndarray:
+    def call(self, name: str, *args: Any) -> np.ndarray:
         """Same names, inputs and output shapes as the CasADi backend."""
-        try:
-            f, ins, outs = self._functions[name]
-        except KeyError:
-            raise ValueError(f"function {name!r}: the C backend has {', '.join(self.functions())}") from None
+        entry = self._entries.get(name)
+        if entry is None or name not in FUNCTIONS:
+            raise ValueError(f"function {name!r}: the C backend has {', '.join(self.functions())}")
+        ins = FUNCTIONS[name][1]
         if len(args) != len(ins):
-            raise ValueError(f"{name}: expected {len(ins)} arguments ({', '.join(a for a, _ in ins)}), got {len(args)}")
-        arrays = [self._vector(x, size, name, arg) for x, (arg, size) in zip(args, ins)]
-        out = np.empty(self._shapes[outs[0][1]], dtype=np.float64)
-        code = f(*[a.ctypes.data for a in arrays], out.ctypes.data)
+            raise ValueError(
+                f"{name}: expected {len(ins)} arguments ({', '.join(a for a, _ in ins)}), got {len(args)}"
+            )
+        for (arg, _), x in zip(ins, args):
+            entry.load(arg, x)
+        code = entry.fn(*entry.addresses)
         if code != 0:
-            raise self._error(name, [a for a, _ in ins + outs], code)
-        return out
+            raise entry.error(code)
+        return entry.buffers[FUNCTIONS[name][2][0][0]].copy()
 
     def adaptive_step(
         self,
@@ -181,20 +237,19 @@ class CBackend:
         pi_lo: Any = None,
         pi_hi: Any = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``<p>_adaptive_step``: (tau, pi_hat_dot)."""
-        sizes = ("n", "n", "n", "n", "n", "p", "n", "n", "p", "p", "p")
+        """``<p>_adaptive_step``: (tau, pi_hat_dot); the projection box needs both corners or none."""
+        entry = self._entries["adaptive_step"]
         values = (q, qd, q_des, qd_des, qdd_des, pi_hat, lam, kd, kpi, pi_lo, pi_hi)
-        arrays = [
-            None if (x is None and arg in ("pi_lo", "pi_hi")) else self._vector(x, s, "adaptive_step", arg)
-            for x, s, arg in zip(values, sizes, ADAPTIVE_ARGS)
-        ]
-        tau = np.empty(self.n)
-        rate = np.empty(self.p)
-        ptrs = [None if a is None else a.ctypes.data for a in arrays]
-        code = self._adaptive(*ptrs, tau.ctypes.data, rate.ctypes.data)
+        addresses = list(entry.addresses)
+        for k, (arg, x) in enumerate(zip(ADAPTIVE_ARGS, values)):
+            if x is None and arg in ("pi_lo", "pi_hi"):
+                addresses[k] = None
+            else:
+                entry.load(arg, x)
+        code = entry.fn(*addresses)
         if code != 0:
-            raise self._error("adaptive_step", [*ADAPTIVE_ARGS, "tau", "pi_hat_dot"], code)
-        return tau, rate
+            raise entry.error(code)
+        return entry.buffers["tau"].copy(), entry.buffers["pi_hat_dot"].copy()
 
     def robust_step(
         self,
@@ -211,20 +266,13 @@ class CBackend:
         norm_bound: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
         """``<p>_robust_step``: (tau, u)."""
-        sizes = ("n", "n", "n", "n", "n", "p", "p", "p", "n", "n")
+        entry = self._entries["robust_step"]
         values = (q, qd, q_des, qd_des, qdd_des, pi0, rho, eps, lam, kd)
-        arrays = [self._vector(x, s, "robust_step", arg) for x, s, arg in zip(values, sizes, ROBUST_ARGS)]
-        tau = np.empty(self.n)
-        u = np.empty(self.p)
-        code = self._robust(*[a.ctypes.data for a in arrays], int(bool(norm_bound)), tau.ctypes.data, u.ctypes.data)
+        for arg, x in zip(ROBUST_ARGS, values):
+            entry.load(arg, x)
+        addresses = list(entry.addresses)
+        addresses[10] = int(bool(norm_bound))
+        code = entry.fn(*addresses)
         if code != 0:
-            raise self._error("robust_step", [*ROBUST_ARGS, "tau", "u"], code)
-        return tau, u
-
-    def _error(self, fn: str, names: list[str], code: int) -> ValueError:
-        if code == ERR_SINGULAR:
-            return ValueError(f"{fn}: H(q) is singular for these parameters (C error {code})")
-        k = -code
-        if 1 <= k <= len(names):
-            return ValueError(f"{fn}: argument {names[k - 1]!r} is invalid: non-finite or out of range (C error {code})")
-        return ValueError(f"{fn}: C error {code}")
+            raise entry.error(code)
+        return entry.buffers["tau"].copy(), entry.buffers["u"].copy()

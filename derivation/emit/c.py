@@ -2,9 +2,14 @@
 templates in ``templates/``, plus an example ``main.c`` and a ``Makefile`` for all systems.
 
 Each system is emitted from the form it has. A system with sympy matrices goes through sympy's CSE
-and a C99 printer; sin and cos of every joint angle are inputs of the expression kernels, so each
-call computes them once. A system whose dynamics exist only as CasADi Functions is emitted through
-``casadi.CodeGenerator``, its code wrapped by the same templates behind the same public API.
+(in the trigonometric normal form when that is cheaper) and a C99 printer; sin and cos of every
+joint angle are inputs of the expression kernels, so each call computes them once. A system whose
+dynamics exist only as CasADi SX Functions (a cooperative chain whose follower arm closes by
+Newton steps) is emitted from CasADi's own instruction list after CasADi's CSE, one C statement per
+instruction, behind the same templates and the same public API.
+
+Every system gets straight-line "kernels" (static functions of the arrays they read) and public
+functions that check their inputs, compute sin/cos once, call the kernels and write the outputs.
 
 The files carry a banner naming the description and its sha256, never a time: regenerating from
 the same description gives the same bytes.
@@ -166,8 +171,7 @@ API = [
         "adaptive_step",
         ["q", "qd", "q_des", "qd_des", "qdd_des", "pi_hat", "lambda", "kd", "kpi", "pi_lo", "pi_hi"],
         ["tau", "pi_hat_dot"],
-        "Adaptive law (Eqs. 11-21): tau = Y(q, q', v0, a0) pi_hat + K_D sigma, "
-        "pi_hat' = K_pi^-1 Y^T sigma.",
+        "Adaptive law (Eqs. 11-21): tau = Y(q, q', v0, a0) pi_hat + K_D sigma, pi_hat' = K_pi^-1 Y^T sigma.",
         ["regressor"],
         "plus 2 N P multiply-adds",
     ),
@@ -241,7 +245,9 @@ class Kernel:
     @property
     def signature(self) -> str:
         params = ["const double *s", "const double *c"] + [f"const double *{a}" for a in self.inputs]
-        return wrap_declaration(f"static void kernel_{self.name}", params + [f"double *{a}" for a in self.outputs])
+        return wrap_declaration(
+            f"static void kernel_{self.name}", params + [f"double *{a}" for a in self.outputs]
+        )
 
 
 def count_ops(exprs: list[sp.Expr]) -> dict[str, int]:
@@ -299,7 +305,9 @@ def ops_summary(ops: dict[str, int]) -> str:
     return ", ".join(f"{ops[k]} {k}" for k in keys) if keys else "no arithmetic"
 
 
-def trig_normal_form(e: sp.Expr, sin: list[sp.Symbol], cos: list[sp.Symbol], collect: list[sp.Symbol]) -> sp.Expr:
+def trig_normal_form(
+    e: sp.Expr, sin: list[sp.Symbol], cos: list[sp.Symbol], collect: list[sp.Symbol]
+) -> sp.Expr:
     """The polynomial ``e`` in s_i = sin(q_i), c_i = cos(q_i) reduced modulo s_i^2 + c_i^2 = 1 (every
     s_i to degree <= 1), then collected in ``collect``. A normal form, not a search: linear in the
     number of expanded terms."""
@@ -317,6 +325,23 @@ def trig_normal_form(e: sp.Expr, sin: list[sp.Symbol], cos: list[sp.Symbol], col
                 t *= g**k
         terms.append(t)
     return sp.collect(sp.expand(sp.Add(*terms)), collect)
+
+
+# Expanding into the normal form costs time that grows with the expanded size: a kernel whose
+# derived expressions have more tree nodes than this keeps them as derived (a general 3-DoF arm
+# with 30 standard parameters would take minutes and gain nothing).
+NORMAL_FORM_LIMIT = 6000
+
+
+def _small(exprs: list[sp.Expr], limit: int) -> bool:
+    """Whether the expression trees have at most ``limit`` nodes in all (stops counting there)."""
+    count = 0
+    for e in exprs:
+        for _ in sp.preorder_traversal(e):
+            count += 1
+            if count > limit:
+                return False
+    return True
 
 
 def _cse(flat: list[sp.Expr], taken: set[sp.Symbol]) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
@@ -354,7 +379,7 @@ def sympy_kernel(
     taken = set(names)
     best = None
     variants = [("as derived", flat)]
-    if False and not any(e.has(qi) for e in flat for qi in q):
+    if _small(flat, NORMAL_FORM_LIMIT) and not any(e.has(qi) for e in flat for qi in q):
         variants.append(("trig normal form", [trig_normal_form(e, sin, cos, collect) for e in flat]))
     for label, exprs in variants:
         replacements, reduced = _cse(exprs, taken)
@@ -402,9 +427,113 @@ def sympy_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
 
 
 # --- CasADi -> C -----------------------------------------------------------------------------
-def casadi_kernels(sys: DerivedSystem, prefix: str) -> tuple[dict[str, Kernel], str]:
-    """Kernels that call code from ``casadi.CodeGenerator``: each wraps a Function whose outputs
-    are flattened row-major. Returns the kernels and the generated code."""
+# A CasADi SX Function is a list of scalar instructions over work variables; each becomes one C
+# statement. (casadi.CodeGenerator writes the same arithmetic, but wrapped in a calling convention
+# that fails -Wextra, exports a dozen helper symbols per function, and has copy loops that compilers
+# turn into memset/memcpy calls, i.e. a dependency beyond libm.)
+def _casadi_formats() -> dict[int, str]:
+    import casadi as ca
+
+    unary = {
+        "EXP": "exp", "LOG": "log", "SQRT": "sqrt", "SIN": "sin", "COS": "cos", "TAN": "tan",
+        "ASIN": "asin", "ACOS": "acos", "ATAN": "atan", "FLOOR": "floor", "CEIL": "ceil",
+        "FABS": "fabs", "ERF": "erf", "SINH": "sinh", "COSH": "cosh", "TANH": "tanh",
+        "ASINH": "asinh", "ACOSH": "acosh", "ATANH": "atanh", "LOG1P": "log1p", "EXPM1": "expm1",
+    }  # fmt: skip
+    binary = {
+        "POW": "pow", "CONSTPOW": "pow", "ATAN2": "atan2", "FMIN": "fmin", "FMAX": "fmax",
+        "FMOD": "fmod", "COPYSIGN": "copysign", "HYPOT": "hypot", "REMAINDER": "remainder",
+    }  # fmt: skip
+    infix = {
+        "ADD": "+", "SUB": "-", "MUL": "*", "DIV": "/", "LT": "<", "LE": "<=", "EQ": "==",
+        "NE": "!=", "AND": "&&", "OR": "||",
+    }  # fmt: skip
+    formats = {getattr(ca, f"OP_{k}"): f"{v}({{0}})" for k, v in unary.items()}
+    formats |= {getattr(ca, f"OP_{k}"): f"{v}({{0}}, {{1}})" for k, v in binary.items()}
+    formats |= {getattr(ca, f"OP_{k}"): f"{{0}} {v} {{1}}" for k, v in infix.items()}
+    formats |= {
+        ca.OP_ASSIGN: "{0}",
+        ca.OP_NEG: "-{0}",
+        ca.OP_SQ: "{0}*{0}",
+        ca.OP_TWICE: "2.0*{0}",
+        ca.OP_INV: "1.0/{0}",
+        ca.OP_NOT: "!{0}",
+        ca.OP_SIGN: "({0} > 0.0) - ({0} < 0.0)",
+        ca.OP_IF_ELSE_ZERO: "{0} ? {1} : 0.0",
+    }
+    return formats
+
+
+_OP_KIND = {"+": "add", "-": "add", "*": "mul", "/": "div"}
+
+
+def casadi_kernel(name: str, inputs: list[tuple[str, Any]], outputs: list[tuple[str, Any]]) -> Kernel:
+    """Straight-line C from SX expressions of the SX symbols in ``inputs``; ``outputs`` are
+    flattened row-major. CasADi's CSE first, so each sin/cos of a joint angle is computed once."""
+    import casadi as ca
+
+    formats = _casadi_formats()
+    flat = [ca.densify(ca.reshape(m.T, m.numel(), 1)) for _, m in outputs]
+    flat = ca.cse(flat)
+    f = ca.Function(f"kernel_{name}", [x for _, x in inputs], flat)
+    if not f.is_a("SXFunction"):
+        raise ValueError(f"kernel {name}: the system's CasADi functions must be SX (expandable)")
+    ins, outs = [a for a, _ in inputs], [a for a, _ in outputs]
+    lines: list[str] = []
+    ops: dict[str, int] = {}
+    used = set()
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        i, o = f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_INPUT:
+            used.add(ins[i[0]])
+            lines.append(f"w{o[0]} = {ins[i[0]]}[{i[1]}];")
+        elif op == ca.OP_OUTPUT:
+            lines.append(f"{outs[o[0]]}[{o[1]}] = w{i[0]};")
+        elif op == ca.OP_CONST:
+            value = float(f.instruction_constant(k))
+            if value != value or value in (float("inf"), float("-inf")):
+                raise ValueError(f"kernel {name}: non-finite constant {value}")
+            lines.append(f"w{o[0]} = {_c_double(value)};")
+        else:
+            fmt = formats.get(op)
+            if fmt is None:
+                raise NotImplementedError(f"kernel {name}: CasADi operation {op} has no C form here")
+            lines.append(f"w{o[0]} = {fmt.format(*[f'w{j}' for j in i])};")
+            key = _casadi_op_kind(op, fmt)
+            if key:
+                ops[key] = ops.get(key, 0) + 1
+    # declare the work variables the instructions use (CasADi may size its work vector larger)
+    work = sorted({int(m) for line in lines for m in re.findall(r"\bw(\d+)\b", line)})
+    if work:
+        decl = wrap_declaration("double", [f"w{j}" for j in work], 96).replace("double(", "double ")
+        lines.insert(0, decl[:-1] + ";")
+    unused = ["s", "c"] + [a for a in ins if a not in used]
+    return Kernel(name, ins, outs, lines, unused, [], ops, "casadi")
+
+
+def _casadi_op_kind(op: int, fmt: str) -> str | None:
+    import casadi as ca
+
+    if op in (ca.OP_ASSIGN,):
+        return None
+    if op in (ca.OP_SQ, ca.OP_TWICE):
+        return "mul"
+    if op == ca.OP_INV:
+        return "div"
+    if op == ca.OP_NEG:
+        return "neg"
+    for sym, kind in _OP_KIND.items():
+        if fmt == f"{{0}} {sym} {{1}}":
+            return kind
+    if "(" in fmt and fmt[0].isalpha():
+        return fmt.split("(")[0]
+    return "other"
+
+
+def casadi_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
+    """The kernels of a system whose model exists as CasADi Functions (``sys.functions``, else
+    the CasADi emitter's translation)."""
     import casadi as ca
 
     from . import casadi as emit_casadi
@@ -412,43 +541,18 @@ def casadi_kernels(sys: DerivedSystem, prefix: str) -> tuple[dict[str, Kernel], 
     funcs = emit_casadi.system_functions(sys)
     n, p = sys.n, len(sys.pi)
     length = {"q": n, "qd": n, "v": n, "a": n, "pi": p}
-    cg = ca.CodeGenerator(
-        f"{prefix}_casadi.c",
-        {
-            "with_header": False,
-            "with_export": False,
-            "casadi_real": "double",
-            "casadi_int": "int",
-            "prefix": f"{prefix}_casadi_",
-            "verbose": False,
-        },
-    )
+    fn_of = {"mass_matrix": "H", "coriolis_matrix": "C", "gravity": "G", "regressor": "Y"}
     kernels = {}
     for kname, (ins, outs) in KERNELS.items():
-        x = {a: ca.MX.sym(a, length[a]) for a in ins}
+        x = {a: ca.SX.sym(a, length[a]) for a in ins}
         if kname == "dynamics":
             H = funcs["H"](x["q"], x["pi"])
             h = funcs["C"](x["q"], x["qd"], x["pi"]) @ x["qd"] + funcs["G"](x["q"], x["pi"])
             values = [H, h]
         else:
-            fn = funcs[{"mass_matrix": "H", "coriolis_matrix": "C", "gravity": "G", "regressor": "Y"}.get(kname, kname)]
-            values = [fn(*[x[a] for a in ins])]
-        flat = [ca.reshape(v.T, v.numel(), 1) for v in values]  # row-major
-        cname = f"{prefix}_casadi_{kname}"
-        f = ca.Function(cname, [x[a] for a in ins], flat, ins, outs)
-        cg.add(f)
-        body = [
-            f"const double *arg[{max(1, f.sz_arg())}];",
-            f"double *res[{max(1, f.sz_res())}];",
-            f"int iw[{max(1, f.sz_iw())}];",
-            f"double w[{max(1, f.sz_w())}];",
-        ]
-        body += [f"arg[{i}] = {a};" for i, a in enumerate(ins)]
-        body += [f"res[{i}] = {o};" for i, o in enumerate(outs)]
-        body.append(f"{cname}(arg, res, iw, w, 0);")
-        ops = {"casadi instructions": int(f.expand().n_instructions())}
-        kernels[kname] = Kernel(kname, ins, outs, body, ["s", "c"], [], ops, "casadi")
-    return kernels, cg.dump()
+            values = [funcs[fn_of.get(kname, kname)](*[x[a] for a in ins])]
+        kernels[kname] = casadi_kernel(kname, [(a, x[a]) for a in ins], list(zip(outs, values)))
+    return kernels
 
 
 # --- rendering -------------------------------------------------------------------------------
@@ -469,9 +573,9 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
     P_ = prefix.upper()
     form = form or form_of(sys)
     if form == "sympy":
-        kernels, casadi_code = sympy_kernels(sys), ""
+        kernels = sympy_kernels(sys)
     elif form == "casadi":
-        kernels, casadi_code = casadi_kernels(sys, prefix)
+        kernels = casadi_kernels(sys)
     else:
         raise ValueError(f"form {form!r}: expected 'sympy' or 'casadi'")
     N, P = f"{P_}_N_JOINTS", f"{P_}_N_PARAMS"
@@ -505,7 +609,8 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
                 "kernels": api.kernels,
                 "trig": trig,
                 "ops": ops + (f"; {api.extra_ops}" if api.extra_ops else ""),
-                "simple": api.name not in ("inverse_dynamics", "forward_dynamics", "adaptive_step", "robust_step"),
+                "simple": api.name
+                not in ("inverse_dynamics", "forward_dynamics", "adaptive_step", "robust_step"),
             }
         )
     param_sets = [{"name": k, "numbers": [_c_double(x) for x in v]} for k, v in sys.param_sets.items()]
@@ -523,7 +628,6 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
         "param_sets": param_sets,
         "kernels": [kernels[k] for k in KERNELS],
         "api": apis,
-        "casadi_code": casadi_code,
         "gravity": _c_double(sys.gravity),
     }
 
@@ -581,6 +685,16 @@ def emit(sys: DerivedSystem, folder: Path) -> dict[str, Any]:
     return render_system(sys, folder.parent / FOLDER / sys.name)
 
 
+def example_state(sys: DerivedSystem) -> list[float]:
+    """A state for the example: near the nominal pose of a cooperative system (where its follower
+    arms reach), else a generic one."""
+    arms = sys.extra.get("cooperative", {}).get("arms", [])
+    base = arms[0].get("q_nominal") if arms else None
+    if base is None:
+        return [round(0.3 - 0.2 * i, 6) for i in range(sys.n)]
+    return [round(float(x) + 0.05 * (-1) ** i, 6) for i, x in enumerate(base)]
+
+
 def finish(systems: dict[str, DerivedSystem], out: Path) -> None:
     """After all systems: ``<out>/c/main.c``, ``Makefile`` and ``README.md`` over every system."""
     entries = []
@@ -589,6 +703,7 @@ def finish(systems: dict[str, DerivedSystem], out: Path) -> None:
         prefix = c_prefix(name)
         entries.append(
             {
+                "q": [_c_double(x) for x in example_state(sys)],
                 "system": name,
                 "prefix": prefix,
                 "PREFIX": prefix.upper(),
@@ -602,5 +717,9 @@ def finish(systems: dict[str, DerivedSystem], out: Path) -> None:
     folder = out / FOLDER
     folder.mkdir(parents=True, exist_ok=True)
     ctx = {"systems": entries}
-    for template, target in (("main.c.jinja", "main.c"), ("Makefile.jinja", "Makefile"), ("README.md.jinja", "README.md")):
+    for template, target in (
+        ("main.c.jinja", "main.c"),
+        ("Makefile.jinja", "Makefile"),
+        ("README.md.jinja", "README.md"),
+    ):
         (folder / target).write_text(env.get_template(template).render(ctx))

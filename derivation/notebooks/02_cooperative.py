@@ -30,7 +30,13 @@ import sympy as sp
 
 import coopgen
 from derivation import cooperative
-from derivation.cooperative_description import GRASP_KINDS, MOTIONS, load_cooperative, mobility, parse_cooperative
+from derivation.cooperative_description import (
+    GRASP_KINDS,
+    MOTIONS,
+    load_cooperative,
+    mobility,
+    parse_cooperative,
+)
 from derivation.description import DescriptionError, load_arm
 from derivation.kinematics import chain_kinematics
 from derivation.notebooks.render import equation, latex, markdown, table, tidy_matrix, vanishes

@@ -43,7 +43,7 @@ extern const double facing_param_sets[FACING_N_PARAM_SETS][FACING_N_PARAMS];
  *   1  q          in  [N]     joint angles [rad]
  *   2  pi         in  [P]     model parameters, in facing_param_names order [SI (kg, kg m, kg m^2)]
  *   3  H          out [N * N] joint-space inertia matrix, row-major [kg m^2]
- * Operations (casadi): mass_matrix: 2355 casadi instructions
+ * Operations (casadi): mass_matrix: 614 mul, 402 add, 81 div, 31 cos, 31 sin
  */
 int facing_mass_matrix(const double *q, const double *pi, double *H);
 
@@ -54,7 +54,7 @@ int facing_mass_matrix(const double *q, const double *pi, double *H);
  *   2  qd         in  [N]     joint rates q' [rad/s]
  *   3  pi         in  [P]     model parameters, in facing_param_names order [SI (kg, kg m, kg m^2)]
  *   4  C          out [N * N] Coriolis/centrifugal matrix (Christoffel form), row-major [kg m^2/s]
- * Operations (casadi): coriolis_matrix: 4899 casadi instructions
+ * Operations (casadi): coriolis_matrix: 919 mul, 614 add, 81 div, 31 cos, 31 sin
  */
 int facing_coriolis_matrix(const double *q, const double *qd, const double *pi, double *C);
 
@@ -63,7 +63,7 @@ int facing_coriolis_matrix(const double *q, const double *qd, const double *pi, 
  *   1  q          in  [N]     joint angles [rad]
  *   2  pi         in  [P]     model parameters, in facing_param_names order [SI (kg, kg m, kg m^2)]
  *   3  G          out [N]     gravity torques [N m]
- * Operations (casadi): gravity: 1051 casadi instructions
+ * Operations (casadi): gravity: 497 mul, 331 add, 78 div, 30 cos, 30 sin
  */
 int facing_gravity(const double *q, const double *pi, double *G);
 
@@ -74,7 +74,7 @@ int facing_gravity(const double *q, const double *pi, double *G);
  *   3  v          in  [N]     the velocity slot of Y(q, q', v, a) pi = H a + C(q, q') v + G [rad/s]
  *   4  a          in  [N]     the acceleration slot of Y [rad/s^2]
  *   5  Y          out [N * P] regressor, row-major: Y[i*N_PARAMS + k] [N m per unit of pi_k]
- * Operations (casadi): regressor: 5818 casadi instructions
+ * Operations (casadi): regressor: 987 mul, 663 add, 81 div, 31 cos, 31 sin, 1 neg
  */
 int facing_regressor(const double *q, const double *qd, const double *v, const double *a, double *Y);
 
@@ -85,7 +85,7 @@ int facing_regressor(const double *q, const double *qd, const double *v, const d
  *   3  qdd        in  [N]     joint accelerations q'' [rad/s^2]
  *   4  pi         in  [P]     model parameters, in facing_param_names order [SI (kg, kg m, kg m^2)]
  *   5  tau        out [N]     joint torques [N m]
- * Operations (casadi): dynamics: 8224 casadi instructions; plus N^2 multiply-adds
+ * Operations (casadi): dynamics: 1024 mul, 700 add, 81 div, 31 cos, 31 sin; plus N^2 multiply-adds
  */
 int facing_inverse_dynamics(const double *q, const double *qd, const double *qdd, const double *pi,
                             double *tau);
@@ -99,7 +99,7 @@ int facing_inverse_dynamics(const double *q, const double *qd, const double *qdd
  *   4  pi         in  [P]     model parameters, in facing_param_names order [SI (kg, kg m, kg m^2)]
  *   5  qdd        out [N]     joint accelerations q'' [rad/s^2]
  *   Returns FACING_ERR_SINGULAR when H(q) is singular for pi.
- * Operations (casadi): dynamics: 8224 casadi instructions; plus an N x N LU solve
+ * Operations (casadi): dynamics: 1024 mul, 700 add, 81 div, 31 cos, 31 sin; plus an N x N LU solve
  */
 int facing_forward_dynamics(const double *q, const double *qd, const double *tau, const double *pi,
                             double *qdd);
@@ -108,7 +108,7 @@ int facing_forward_dynamics(const double *q, const double *qd, const double *tau
  * facing_tool_position: Tool point position.
  *   1  q          in  [N]     joint angles [rad]
  *   2  p          out [3]     tool point in the base frame [m]
- * Operations (casadi): tool_position: 36 casadi instructions
+ * Operations (casadi): tool_position: 14 mul, 7 add, 3 cos, 3 sin
  */
 int facing_tool_position(const double *q, double *p);
 
@@ -116,7 +116,7 @@ int facing_tool_position(const double *q, double *p);
  * facing_tool_jacobian: Tool point Jacobian.
  *   1  q          in  [N]     joint angles [rad]
  *   2  J          out [3 * N] tool point Jacobian dp/dq, row-major [m/rad]
- * Operations (casadi): tool_jacobian: 59 casadi instructions
+ * Operations (casadi): tool_jacobian: 22 mul, 11 add, 5 neg, 3 cos, 3 sin
  */
 int facing_tool_jacobian(const double *q, double *J);
 
@@ -125,7 +125,7 @@ int facing_tool_jacobian(const double *q, double *J);
  *   1  q          in  [N]     joint angles [rad]
  *   2  qd         in  [N]     joint rates q' [rad/s]
  *   3  jdot_qd    out [3]     J'(q, q') q' [m/s^2]
- * Operations (casadi): tool_jdot_qd: 96 casadi instructions
+ * Operations (casadi): tool_jdot_qd: 47 mul, 31 add, 3 cos, 3 sin, 1 neg
  */
 int facing_tool_jdot_qd(const double *q, const double *qd, double *jdot_qd);
 
@@ -149,7 +149,8 @@ int facing_tool_jdot_qd(const double *q, const double *qd, double *jdot_qd);
  *   Projection (pi_lo and pi_hi both given): pi_hat_dot_k = 0 when pi_hat_k <= pi_lo_k and the
  *   rate is negative, or pi_hat_k >= pi_hi_k and the rate is positive. Both NULL: no projection;
  *   exactly one NULL is invalid (-10 or -11), and so is kpi_k = 0 (-9).
- * Operations (casadi): regressor: 5818 casadi instructions; plus 2 N P multiply-adds
+ * Operations (casadi): regressor: 987 mul, 663 add, 81 div, 31 cos, 31 sin, 1 neg; plus 2 N P multiply-
+ *   adds
  */
 int facing_adaptive_step(const double *q, const double *qd, const double *q_des,
                          const double *qd_des, const double *qdd_des, const double *pi_hat,
@@ -176,7 +177,8 @@ int facing_adaptive_step(const double *q, const double *qd, const double *q_des,
  *   Eq. 30: u_k = rho_k sgn(w_k) if |w_k| > eps_k, else rho_k w_k / eps_k.
  *   Eq. 27 (norm_bound != 0): r = ||rho||, u = r w / ||w|| if ||w|| > eps[0], else r w / eps[0].
  *   Invalid: rho_k < 0 (-7), eps_k <= 0 (-8). u may be NULL.
- * Operations (casadi): regressor: 5818 casadi instructions; plus 2 N P multiply-adds
+ * Operations (casadi): regressor: 987 mul, 663 add, 81 div, 31 cos, 31 sin, 1 neg; plus 2 N P multiply-
+ *   adds
  */
 int facing_robust_step(const double *q, const double *qd, const double *q_des, const double *qd_des,
                        const double *qdd_des, const double *pi0, const double *rho,
