@@ -15,9 +15,7 @@ decided by the derivation (``cooperative.py``), which needs the arms' kinematics
 
 from __future__ import annotations
 
-import hashlib
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +23,15 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .description import ArmDescription, DescriptionError, Parameterization, _check_inertia, _Reader, load_arm
+from .description import (
+    ArmDescription,
+    DescriptionError,
+    Parameterization,
+    _check_inertia,
+    _Reader,
+    load_arm,
+    read_toml,
+)
 from .kinematics import rot_axis
 
 GRASP_KINDS = {"rigid": 6, "point": 3}  # constraint equations per grasp
@@ -93,12 +99,8 @@ class CooperativeDescription:
 def load_cooperative(path: str | Path) -> CooperativeDescription:
     """Parse and validate a cooperative description; raise :class:`DescriptionError` on any fault."""
     path = Path(path)
-    raw = path.read_bytes()
-    try:
-        data = tomllib.loads(raw.decode())
-    except tomllib.TOMLDecodeError as exc:
-        raise DescriptionError(f"{path}: not valid TOML: {exc}") from None
-    return parse_cooperative(data, path, hashlib.sha256(raw).hexdigest())
+    data, sha256 = read_toml(path)
+    return parse_cooperative(data, path, sha256)
 
 
 def _angle(r: _Reader, value: Any, where: str) -> sp.Expr:

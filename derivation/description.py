@@ -121,15 +121,21 @@ def _rpy_is_valid(rpy: list) -> bool:
     )
 
 
-def load_arm(path: str | Path) -> ArmDescription:
-    """Parse and validate a serial-arm description; raise :class:`DescriptionError` on any fault."""
-    path = Path(path)
+def read_toml(path: Path) -> tuple[dict, str]:
+    """A description file's table and the sha256 of its bytes (named in generated headers)."""
     raw = path.read_bytes()
     try:
         data = tomllib.loads(raw.decode())
     except tomllib.TOMLDecodeError as exc:
         raise DescriptionError(f"{path}: not valid TOML: {exc}") from None
-    return parse_arm(data, path, hashlib.sha256(raw).hexdigest())
+    return data, hashlib.sha256(raw).hexdigest()
+
+
+def load_arm(path: str | Path) -> ArmDescription:
+    """Parse and validate a serial-arm description; raise :class:`DescriptionError` on any fault."""
+    path = Path(path)
+    data, sha256 = read_toml(path)
+    return parse_arm(data, path, sha256)
 
 
 def _quantities(data: dict, path: Path) -> tuple[dict[str, sp.Symbol], dict[sp.Symbol, sp.Rational]]:
