@@ -64,14 +64,25 @@ def _split(model: Model, x: np.ndarray) -> list[Array]:
     return out
 
 
+def has_closure_check(model: Model) -> bool:
+    """Whether the following arms are solved numerically (and so can fail to close the chain)."""
+    return "constraint_residual" in model.meta["functions"]
+
+
+def check_closure(model: Model, q: Array) -> None:
+    """Raise ``ValueError`` where the following arms cannot keep their contacts: there the
+    reduced dynamics would be numbers of an open chain, not of this system."""
+    residual = _call(model, "constraint_residual", q).ravel()
+    if not np.all(np.isfinite(residual)) or np.max(np.abs(residual)) > RESIDUAL_TOL:
+        raise ValueError(
+            f"q = {q.tolist()}: the following arms cannot keep their contacts (contact residual "
+            f"{np.max(np.abs(residual)):.3g} m); q is outside the closed chain's workspace"
+        )
+
+
 def arm_configurations(model: Model, q: Array) -> list[Array]:
-    if "constraint_residual" in model.meta["functions"]:
-        residual = _call(model, "constraint_residual", q).ravel()
-        if not np.all(np.isfinite(residual)) or np.max(np.abs(residual)) > RESIDUAL_TOL:
-            raise ValueError(
-                f"q = {q.tolist()}: the following arms cannot keep their contacts (contact residual "
-                f"{np.max(np.abs(residual)):.3g} m); q is outside the closed chain's workspace"
-            )
+    if has_closure_check(model):
+        check_closure(model, q)
     return _split(model, _call(model, "arm_configurations", q).ravel())
 
 

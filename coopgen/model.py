@@ -83,6 +83,7 @@ class Model:
         }
         self.base_parameters: list[str] = list(meta["base_parameters"]["expressions"])
         self.gravity: float = float(meta["gravity"])
+        self._closure_checked = "constraint_residual" in meta["functions"]
 
     def __repr__(self) -> str:
         return (
@@ -97,6 +98,16 @@ class Model:
     def _q(self, x: ArrayLike, name: str) -> Array:
         return as_vector(x, self.n, name)
 
+    def _q_chain(self, q: ArrayLike) -> Array:
+        """Joint angles at which the dynamics are evaluated: for a chain closed by numerical
+        inverse kinematics, also checked to keep every contact."""
+        qv = self._q(q, "q")
+        if self._closure_checked:
+            from .cooperative import check_closure
+
+            check_closure(self, qv)
+        return qv
+
     def _pi(self, pi: ArrayLike | None) -> Array:
         if pi is None:
             return self.param_sets["nominal"]
@@ -105,32 +116,32 @@ class Model:
     # --- dynamics ----------------------------------------------------------------------------
     def H(self, q: ArrayLike, pi: ArrayLike | None = None) -> Array:
         """Joint-space inertia matrix H(q), n x n."""
-        return self.backend.call("H", self._q(q, "q"), self._pi(pi))
+        return self.backend.call("H", self._q_chain(q), self._pi(pi))
 
     def C(self, q: ArrayLike, qd: ArrayLike, pi: ArrayLike | None = None) -> Array:
         """Coriolis/centrifugal matrix in Christoffel form: H' - 2C is skew."""
-        return self.backend.call("C", self._q(q, "q"), self._q(qd, "qd"), self._pi(pi))
+        return self.backend.call("C", self._q_chain(q), self._q(qd, "qd"), self._pi(pi))
 
     def G(self, q: ArrayLike, pi: ArrayLike | None = None) -> Array:
         """Gravity torques G(q), length n."""
-        return self.backend.call("G", self._q(q, "q"), self._pi(pi)).reshape(self.n)
+        return self.backend.call("G", self._q_chain(q), self._pi(pi)).reshape(self.n)
 
     def Y(self, q: ArrayLike, qd: ArrayLike, v: ArrayLike, a: ArrayLike) -> Array:
         """Slotine-Li regressor: Y(q, q', v, a) pi = H a + C(q, q') v + G, n x n_params."""
-        return self.backend.call("Y", self._q(q, "q"), self._q(qd, "qd"), self._q(v, "v"), self._q(a, "a"))
+        return self.backend.call("Y", self._q_chain(q), self._q(qd, "qd"), self._q(v, "v"), self._q(a, "a"))
 
     def inverse_dynamics(
         self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, pi: ArrayLike | None = None
     ) -> Array:
         """tau = H qdd + C qd + G."""
-        args = (self._q(q, "q"), self._q(qd, "qd"), self._q(qdd, "qdd"), self._pi(pi))
+        args = (self._q_chain(q), self._q(qd, "qd"), self._q(qdd, "qdd"), self._pi(pi))
         return self.backend.call("inverse_dynamics", *args).reshape(self.n)
 
     def forward_dynamics(
         self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, pi: ArrayLike | None = None
     ) -> Array:
         """qdd = H^-1 (tau - C qd - G)."""
-        args = (self._q(q, "q"), self._q(qd, "qd"), self._q(tau, "tau"), self._pi(pi))
+        args = (self._q_chain(q), self._q(qd, "qd"), self._q(tau, "tau"), self._pi(pi))
         return self.backend.call("forward_dynamics", *args).reshape(self.n)
 
     # --- kinematics --------------------------------------------------------------------------

@@ -160,6 +160,18 @@ def test_facing_outside_the_closed_chain_workspace_is_an_error() -> None:
     model = coopgen.load_model("facing")
     with pytest.raises(ValueError, match="cannot keep their contacts"):
         model.arm_configurations([0.0, 1.5, 0.0])  # arm A stretched upward: arm B cannot reach
+    # The reduced dynamics there would be numbers of an open chain: refused, not returned.
+    far = [0.0, 1.5, 0.0]
+    for call in (
+        lambda: model.H(far),
+        lambda: model.C(far, np.zeros(3)),
+        lambda: model.G(far),
+        lambda: model.Y(far, np.zeros(3), np.zeros(3), np.zeros(3)),
+        lambda: model.inverse_dynamics(far, np.zeros(3), np.zeros(3)),
+        lambda: model.forward_dynamics(far, np.zeros(3), np.zeros(3)),
+    ):
+        with pytest.raises(ValueError, match="cannot keep their contacts"):
+            call()
     with pytest.raises(ValueError, match="tau"):
         model.distribute([0.0, 0.6, -1.9], [0, 0, 0], [1.0, np.nan, 0.0])
 
