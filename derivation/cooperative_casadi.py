@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .emit.casadi import to_casadi
+from .emit.casadi import spd_solve, to_casadi
 
 if TYPE_CHECKING:
     from .cooperative import Follower
@@ -185,7 +185,7 @@ def build_functions(
             "forward_dynamics": ca.Function(
                 "forward_dynamics",
                 [Q, QD, tau, PI],
-                [ca.solve(X, tau - C @ QD - G)],
+                [spd_solve(X, tau - C @ QD - G)],
                 ["q", "qd", "tau", "pi"],
                 ["qdd"],
             ),

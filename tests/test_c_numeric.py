@@ -142,27 +142,15 @@ def test_c_casadi_sympy_agree(system, derived, evaluate_many) -> None:
         assert got.shape == ref.shape, (fn, got.shape, ref.shape)
         worst[fn] = {"c-casadi": _relative(got, ref)}
         if fn == "forward_dynamics":
-            # Two solutions of H qdd = tau - h agree to 1e-12 only if both solve it to round-off.
-            # CasADi's forward_dynamics is a symbolic (pivot-free) solve: where its backward error
-            # is above round-off, compare the C with a backward-stable solve of CasADi's own H and h.
+            # Two solutions of H qdd = tau - h agree to 1e-12 only if both solve it to round-off:
+            # check that each does (the C by LU, CasADi by its Cholesky factor).
             H = evaluate_many(cas, "H", states["q"], states["pi"])
             h = evaluate_many(
                 cas, "inverse_dynamics", states["q"], states["qd"], 0 * states["a"], states["pi"]
             )
-            stable = np.linalg.solve(H, states["tau"][:, :, None] - h)
-            backward = {
-                k: _backward_error(H, h, states["tau"], x[:, :, 0]) for k, x in (("c", got), ("casadi", ref))
-            }
-            assert np.max(backward["c"]) < 1e-14, (
-                f"C forward dynamics: backward error {np.max(backward['c']):.1e}"
-            )
-            if np.max(backward["casadi"]) > 1e-14:
-                print(
-                    f"\n{system}: CasADi forward_dynamics backward error {np.max(backward['casadi']):.1e}, "
-                    f"C vs CasADi {worst[fn]['c-casadi']:.1e}; C vs LAPACK on CasADi's H, h: "
-                    f"{_relative(got, stable):.1e}"
-                )
-                worst[fn] = {"c-lapack(casadi H, h)": _relative(got, stable)}
+            for k, x in (("C", got), ("CasADi", ref)):
+                backward = np.max(_backward_error(H, h, states["tau"], x[:, :, 0]))
+                assert backward < 1e-14, f"{system}: {k} forward dynamics: backward error {backward:.1e}"
         lam = _lambdified(derived[system], fn, states)
         if lam is not None:
             worst[fn]["c-sympy"] = _relative(got, lam)

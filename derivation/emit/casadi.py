@@ -92,6 +92,13 @@ def to_casadi(exprs: list[sp.Matrix], symbols: dict[sp.Symbol, ca.SX]) -> list[c
     return out
 
 
+def spd_solve(A: ca.SX, b: ca.SX) -> ca.SX:
+    """A^-1 b for a symmetric positive definite A through its Cholesky factor: CasADi's symbolic
+    ``solve`` does not pivot, and its backward error grows with A's condition number."""
+    R = ca.chol(A)
+    return ca.solve(R, ca.solve(R.T, b))
+
+
 def system_functions(sys: DerivedSystem) -> dict[str, ca.Function]:
     if sys.H is None:  # built directly in CasADi (a reduction through inverse kinematics)
         return dict(sys.functions)
@@ -118,7 +125,7 @@ def system_functions(sys: DerivedSystem) -> dict[str, ca.Function]:
         "forward_dynamics": ca.Function(
             "forward_dynamics",
             [q, qd, tau, pi],
-            [ca.solve(H, tau - C @ qd - G)],
+            [spd_solve(H, tau - C @ qd - G)],
             ["q", "qd", "tau", "pi"],
             ["qdd"],
         ),
