@@ -238,12 +238,21 @@ def _start(model: Model, p: Array) -> Array:
     return cache[key].copy()
 
 
+def _kinematics(model: Model, name: str) -> ca.Function:
+    """A generated kinematics Function to compose the planner from. A C-backed model has no
+    CasADi graphs of its own; it plans on the saved Functions of the same system, which its
+    tests hold equal to the C."""
+    if hasattr(model.backend, "function"):
+        return model.backend.function(name)
+    return ca.Function.load(str(model.folder / f"{name}.casadi"))
+
+
 def _continuation(model: Model) -> ca.Function:
     """(q_prev, p) -> q: a few Newton steps on tool(q) = p from the previous sample's solution."""
     cache = _FUNCTIONS.setdefault(model, {})
     if "ik_step" in cache:
         return cache["ik_step"]
-    fk, jac = model.backend.function("tool_position"), model.backend.function("tool_jacobian")
+    fk, jac = _kinematics(model, "tool_position"), _kinematics(model, "tool_jacobian")
     q0, p = ca.SX.sym("q_prev", model.n), ca.SX.sym("p", 3)
     q = q0
     for _ in range(_NEWTON_STEPS):
@@ -258,8 +267,8 @@ def _differential(model: Model) -> ca.Function:
     cache = _FUNCTIONS.setdefault(model, {})
     if "ik_rates" in cache:
         return cache["ik_rates"]
-    fk, jac = model.backend.function("tool_position"), model.backend.function("tool_jacobian")
-    jdot = model.backend.function("tool_jdot_qd")
+    fk, jac = _kinematics(model, "tool_position"), _kinematics(model, "tool_jacobian")
+    jdot = _kinematics(model, "tool_jdot_qd")
     q, p, dp, ddp = (ca.SX.sym(s, k) for s, k in (("q", model.n), ("p", 3), ("dp", 3), ("ddp", 3)))
     J = jac(q)
     qd = ca.solve(J, dp)

@@ -171,3 +171,14 @@ def test_cli_rejects_a_path_before_running(capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert "leaves the workspace at t = " in err and "p = (" in err
+
+
+def test_a_c_backed_model_plans_the_same_reference(arm):
+    """The C backend has no CasADi graphs; it plans on the same system's saved Functions."""
+    times = np.linspace(0.0, 2.5, 51)
+    ref = joint_reference(arm, paper_path("semicircle"), times)
+    ref_c = joint_reference(load_model("paper-arm", backend="c"), paper_path("semicircle"), times)
+    for a, b in ((ref.q, ref_c.q), (ref.qd, ref_c.qd), (ref.qdd, ref_c.qdd)):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-12)
+    with pytest.raises(TrajectoryError):
+        joint_reference(load_model("paper-arm", backend="c"), LinePath(P1, [2.0, 0.0, 0.3]), times)
