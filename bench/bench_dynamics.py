@@ -147,30 +147,10 @@ def c_loop(model: coopgen.Model, seconds: float) -> dict[str, float]:
 
 
 def pinocchio_arm(name: str):
-    """The arm of a description, built in Pinocchio from its geometry (joint placements, axes,
-    masses, CoMs, inertias about the CoM)."""
-    import pinocchio as pin
+    """The arm of a description, built in Pinocchio from its geometry."""
+    from derivation.pinocchio_twin import pinocchio_model
 
-    from derivation.description import load_arm
-
-    desc = load_arm(ROOT / "derivation" / "models" / f"{name}.toml")
-    model = pin.Model()
-    parent = 0
-    for link in desc.links:
-        origin = np.array([desc.numeric(x) for x in link.joint_origin])
-        placement = pin.SE3(pin.rpy.rpyToMatrix(*link.joint_rpy), origin)
-        jid = model.addJoint(
-            parent, pin.JointModelRevoluteUnaligned(np.array(link.joint_axis)), placement, link.name
-        )
-        i = {k: desc.numeric(v) for k, v in link.inertia.items()}
-        inertia = np.array(
-            [[i["xx"], i["xy"], i["xz"]], [i["xy"], i["yy"], i["yz"]], [i["xz"], i["yz"], i["zz"]]]
-        )
-        com = np.array([desc.numeric(x) for x in link.com])
-        model.appendBodyToJoint(jid, pin.Inertia(desc.numeric(link.mass), com, inertia), pin.SE3.Identity())
-        parent = jid
-    model.gravity = pin.Motion(np.array([0.0, 0.0, -desc.gravity, 0.0, 0.0, 0.0]))
-    return model, model.createData()
+    return pinocchio_model(ROOT / "derivation" / "models" / f"{name}.toml")
 
 
 def lambdified(model: coopgen.Model):

@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from derivation.pinocchio_twin import pinocchio_model
+
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "derivation" / "models"
 GENERATED = ROOT / "generated"
@@ -65,31 +67,7 @@ class PinocchioArm:
 
 
 def _pinocchio_arm(path: Path) -> PinocchioArm:
-    """The arm of a description, rebuilt in Pinocchio from the parsed geometry only: each joint is
-    placed at its origin, turned by its rpy (URDF order, as Pinocchio's rpyToMatrix), and turns
-    about its axis; each body carries its mass, CoM and inertia about the CoM."""
-    import pinocchio as pin
-
-    from derivation.description import load_arm
-
-    desc = load_arm(path)
-    model = pin.Model()
-    parent = 0
-    for link in desc.links:
-        origin = np.array([desc.numeric(x) for x in link.joint_origin])
-        placement = pin.SE3(pin.rpy.rpyToMatrix(*link.joint_rpy), origin)
-        axis = np.array(link.joint_axis)
-        joint = pin.JointModelRevoluteUnaligned(axis)
-        jid = model.addJoint(parent, joint, placement, link.name)
-        i = {k: desc.numeric(v) for k, v in link.inertia.items()}
-        inertia = np.array(
-            [[i["xx"], i["xy"], i["xz"]], [i["xy"], i["yy"], i["yz"]], [i["xz"], i["yz"], i["zz"]]]
-        )
-        com = np.array([desc.numeric(x) for x in link.com])
-        model.appendBodyToJoint(jid, pin.Inertia(desc.numeric(link.mass), com, inertia), pin.SE3.Identity())
-        parent = jid
-    model.gravity = pin.Motion(np.array([0.0, 0.0, -desc.gravity, 0.0, 0.0, 0.0]))
-    return PinocchioArm(model, model.createData())
+    return PinocchioArm(*pinocchio_model(path))
 
 
 @pytest.fixture(scope="session")
