@@ -16,7 +16,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 generate: setup
-	$(PY) -m derivation.generate
+	$(PY) -m coopgen_derive.generate
 
 test: setup
 	$(PY) -m ruff check .
@@ -31,7 +31,7 @@ lint: setup
 
 # Execute the derivation notebooks (derivation/notebooks/*.py) into build/docs/ as .ipynb and HTML.
 docs: setup
-	$(PY) -m derivation.notebooks.build --out build/docs
+	$(PY) -m coopgen_derive.notebooks.build --out build/docs
 
 # Per-call time of H, forward dynamics and Y: generated C (C loop, ctypes), CasADi, Pinocchio, lambdify.
 bench: setup

@@ -40,7 +40,7 @@ def pinocchio_loop(name: str, seconds: float) -> tuple[dict[str, float], np.ndar
     import hashlib
     import importlib.util
 
-    from derivation.description import load_arm
+    from coopgen_derive.describe.arm import load_arm
 
     cxx = shutil.which(os.environ.get("CXX", "c++"))
     site = Path(importlib.util.find_spec("casadi").origin).parent.parent
@@ -148,7 +148,7 @@ def c_loop(model: coopgen.Model, seconds: float) -> dict[str, float]:
 
 def pinocchio_arm(name: str):
     """The arm of a description, built in Pinocchio from its geometry."""
-    from derivation.pinocchio_twin import pinocchio_model
+    from pinocchio_twin import pinocchio_model
 
     return pinocchio_model(ROOT / "derivation" / "models" / f"{name}.toml")
 
@@ -157,8 +157,7 @@ def lambdified(model: coopgen.Model):
     """sympy's lambdify (numpy, with CSE) of the derived H, C q' + G and Y; None when the system
     has no sympy form."""
     import sympy as sp
-
-    from derivation.generate import MODELS, derive
+    from coopgen_derive.generate import MODELS, derive
 
     needed = [arm["system"] for arm in model.meta.get("cooperative", {}).get("arms", [])] + [model.name]
     derived: dict = {}

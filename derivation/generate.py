@@ -1,4 +1,4 @@
-"""``python -m derivation.generate``: derive every description in ``derivation/models`` and write
+"""``python -m coopgen_derive.generate``: derive every description in ``derivation/models`` and write
 ``generated/``.
 
 Everything is written into a fresh sibling folder first and swapped in only when all systems
@@ -18,11 +18,13 @@ import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
-from . import errata
-from .description import DescriptionError, load_arm
-from .emit import c as emit_c
-from .emit import casadi as emit_casadi
-from .system import DerivedSystem, derive_arm
+from .derive.closed_chain import derive_cooperative
+from .derive.system import DerivedSystem, derive_arm
+from .describe.arm import load_arm
+from .describe.fields import DescriptionError
+from .emit.c import render as emit_c
+from .emit.casadi import functions as emit_casadi
+from .paper import errata
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = Path(__file__).resolve().parent / "models"
@@ -52,8 +54,6 @@ def derive(path: Path, derived: dict[str, DerivedSystem]) -> DerivedSystem:
     if kind == "arm":
         return derive_arm(load_arm(path), _relative(path))
     if kind == "cooperative":
-        from .cooperative import derive_cooperative
-
         return derive_cooperative(path, _relative(path), derived)
     raise DescriptionError(f"{path}: field 'kind' = {kind!r}: expected 'arm' or 'cooperative'")
 
@@ -119,7 +119,7 @@ def _swap(staging: Path, out: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m derivation.generate", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m coopgen_derive.generate", description=__doc__)
     parser.add_argument("--out", type=Path, default=ROOT / "generated")
     parser.add_argument("models", nargs="*", type=Path, help="description files (default: all)")
     args = parser.parse_args(argv)

@@ -12,8 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from derivation.pinocchio_twin import pinocchio_model
+from pinocchio_twin import pinocchio_model
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "derivation" / "models"
@@ -44,7 +43,7 @@ def fresh_generation(tmp_path_factory: pytest.TempPathFactory) -> FreshGeneratio
     outs = [base / "first" / "generated", base / "second" / "generated"]
     procs = [
         subprocess.Popen(
-            [sys.executable, "-m", "derivation.generate", "--out", str(out)],
+            [sys.executable, "-m", "coopgen_derive.generate", "--out", str(out)],
             cwd=ROOT,
             env=generation_env(),
             stdout=subprocess.PIPE,
@@ -56,7 +55,7 @@ def fresh_generation(tmp_path_factory: pytest.TempPathFactory) -> FreshGeneratio
     logs = [p.communicate()[0] for p in procs]
     for p, log in zip(procs, logs):
         if p.returncode != 0:
-            pytest.fail(f"`python -m derivation.generate` failed (exit {p.returncode}):\n{log}")
+            pytest.fail(f"`python -m coopgen_derive.generate` failed (exit {p.returncode}):\n{log}")
     return FreshGeneration(*outs)
 
 

@@ -13,13 +13,14 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
-
-from derivation.emit import c as emit
+from coopgen_derive.emit.c import kernels
+from coopgen_derive.emit.c import printer as c_printer
+from coopgen_derive.emit.c.render import c_prefix
 
 STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
 
 
-def _compile_kernel(kernel: emit.Kernel, tmp_path) -> ctypes.CDLL:
+def _compile_kernel(kernel: kernels.Kernel, tmp_path) -> ctypes.CDLL:
     """The kernel as a shared library with one exported entry ``run(x, y, out)``."""
     body = "\n".join(f"    {line}" for line in kernel.lines)
     voids = "\n".join(f"    (void){a};" for a in kernel.unused)
@@ -56,7 +57,7 @@ def test_casadi_instruction_printer_computes_what_casadi_computes(tmp_path) -> N
         ca.sin(c) * ca.cos(c) + ca.sin(c) ** 2,  # shared sin(c): CasADi's CSE computes it once
     ]  # fmt: skip
     out = ca.vertcat(*exprs)
-    kernel = emit.casadi_kernel("test", [("x", x), ("y", y)], [("out", out)])
+    kernel = kernels.casadi_kernel("test", [("x", x), ("y", y)], [("out", out)])
     assert sum(len(re.findall(r"\bsin\(", line)) for line in kernel.lines) == 1
     lib = _compile_kernel(kernel, tmp_path)
     f = ca.Function("f", [x, y], [out])
@@ -75,7 +76,7 @@ def test_casadi_instruction_printer_computes_what_casadi_computes(tmp_path) -> N
 def test_casadi_kernel_rejects_a_non_sx_function() -> None:
     x = ca.MX.sym("x", 2)
     with pytest.raises((ValueError, NotImplementedError, RuntimeError)):
-        emit.casadi_kernel("bad", [("x", x)], [("out", ca.sin(x))])
+        kernels.casadi_kernel("bad", [("x", x)], [("out", ca.sin(x))])
 
 
 def test_trig_normal_form_is_the_same_function_with_sin_to_the_first_power() -> None:
@@ -85,7 +86,7 @@ def test_trig_normal_form_is_the_same_function_with_sin_to_the_first_power() -> 
     # the shape derivations produce: products of rotation entries, unsimplified
     e = p1 * (s[0] ** 4 + 2 * s[0] ** 2 * c[0] ** 2 + c[0] ** 4) + p2 * (s[1] * c[2] + c[1] * s[2]) ** 2
     e += (s[2] ** 3 - s[2]) * p1 * c[1]
-    nf = emit.trig_normal_form(e, s, c, [p1, p2])
+    nf = c_printer.trig_normal_form(e, s, c, [p1, p2])
     for si in s:
         assert sp.degree(sp.expand(nf), si) <= 1
     rng = np.random.default_rng(5)
@@ -94,12 +95,12 @@ def test_trig_normal_form_is_the_same_function_with_sin_to_the_first_power() -> 
         sub = {**{si: np.sin(v) for si, v in zip(s, qv)}, **{ci: np.cos(v) for ci, v in zip(c, qv)}}
         sub |= {p1: rng.uniform(-2, 2), p2: rng.uniform(-2, 2)}
         assert abs(float(e.subs(sub)) - float(nf.subs(sub))) < 1e-12
-    assert emit.trig_normal_form(s[0] ** 2 + c[0] ** 2, s, c, []) == 1
+    assert c_printer.trig_normal_form(s[0] ** 2 + c[0] ** 2, s, c, []) == 1
 
 
 def test_printer_writes_small_powers_as_products() -> None:
     x, y = sp.symbols("x y")
-    printer = emit.KernelPrinter({x: "x[0]", y: "y[0]"})
+    printer = c_printer.KernelPrinter({x: "x[0]", y: "y[0]"})
     assert printer.doprint(x**2) == "x[0]*x[0]"
     assert printer.doprint((x + y) ** 3) == "(x[0] + y[0])*(x[0] + y[0])*(x[0] + y[0])"
     assert printer.doprint(x**-2) == "1.0/(x[0]*x[0])"
@@ -110,7 +111,7 @@ def test_printer_writes_small_powers_as_products() -> None:
 
 
 def test_c_prefix() -> None:
-    assert emit.c_prefix("paper-arm") == "paper_arm"
-    assert emit.c_prefix("Facing") == "facing"
+    assert c_prefix("paper-arm") == "paper_arm"
+    assert c_prefix("Facing") == "facing"
     with pytest.raises(ValueError, match="not a C identifier"):
-        emit.c_prefix("9-lives")
+        c_prefix("9-lives")

@@ -85,7 +85,7 @@ def _states(model: coopgen.Model, rng: np.random.Generator) -> dict[str, np.ndar
 @pytest.fixture(scope="module")
 def derived() -> dict[str, object]:
     """The DerivedSystem of every generated system, derived afresh."""
-    from derivation.generate import _ordered, derive
+    from coopgen_derive.generate import _ordered, derive
 
     out: dict[str, object] = {}
     paths = {p.stem: p for p in MODELS.glob("*.toml")}

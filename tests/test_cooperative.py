@@ -10,12 +10,13 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
+from coopgen_derive.derive.closed_chain import derive_cooperative
+from coopgen_derive.derive.system import derive_arm
+from coopgen_derive.describe.arm import load_arm
+from coopgen_derive.describe.cooperative import load_cooperative
+from coopgen_derive.describe.fields import DescriptionError
 
 import coopgen
-from derivation.cooperative import derive_cooperative
-from derivation.cooperative_description import load_cooperative
-from derivation.description import DescriptionError, load_arm
-from derivation.system import derive_arm
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "derivation" / "models"

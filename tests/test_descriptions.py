@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from derivation.description import DescriptionError, load_arm
+from coopgen_derive.describe.arm import load_arm
+from coopgen_derive.describe.fields import DescriptionError
 
 MODELS = Path(__file__).resolve().parent.parent / "derivation" / "models"
 BASE = (MODELS / "paper-arm.toml").read_text()

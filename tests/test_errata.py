@@ -14,10 +14,10 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
+from coopgen_derive.paper import printed as P
 
 import coopgen
 from coopgen.model import GENERATED
-from derivation import printed as P
 
 ROOT = Path(__file__).resolve().parent.parent
 RNG_STATES = 6

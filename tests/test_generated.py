@@ -10,8 +10,7 @@ import textwrap
 from pathlib import Path
 
 from conftest import GENERATED, MODELS, ROOT
-
-from derivation.generate import main as generate_main
+from coopgen_derive.generate import main as generate_main
 
 MAX_LINES_PER_FILE = 40
 MAX_LINES = 400

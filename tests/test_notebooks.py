@@ -8,8 +8,7 @@ has the same time limit as in ``make docs``.
 from __future__ import annotations
 
 import pytest
-
-from derivation.notebooks.build import CELL_TIMEOUT, execute, notebook_paths
+from coopgen_derive.notebooks.build import CELL_TIMEOUT, execute, notebook_paths
 
 NOTEBOOKS = notebook_paths()
 
@@ -39,8 +38,7 @@ def test_tidy_rewrites_exactly_and_vanishes_decides_identities() -> None:
     tell an identity from a non-identity (the notebooks' symbolic checks rest on it)."""
     import numpy as np
     import sympy as sp
-
-    from derivation.notebooks.render import latex, tidy, vanishes
+    from coopgen_derive.notebooks.render import latex, tidy, vanishes
 
     q = list(sp.symbols("q1:4", real=True))
     p = sp.Symbol("p", real=True)
@@ -60,7 +58,7 @@ def test_tidy_rewrites_exactly_and_vanishes_decides_identities() -> None:
 
 
 def test_build_rejects_an_unknown_notebook(capsys) -> None:
-    from derivation.notebooks.build import main
+    from coopgen_derive.notebooks.build import main
 
     assert main(["--out", "/nonexistent/never-written", "no_such_notebook"]) == 2
     assert "no_such_notebook" in capsys.readouterr().err

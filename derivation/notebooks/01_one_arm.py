@@ -26,14 +26,19 @@ import time
 
 import numpy as np
 import sympy as sp
+from coopgen_derive.derive.dynamics import (
+    christoffel_matrix,
+    spatial_inertia,
+    standard_dynamics,
+    standard_values,
+)
+from coopgen_derive.derive.kinematics import chain_kinematics
+from coopgen_derive.derive.system import derive_arm
+from coopgen_derive.describe.arm import load_arm
+from coopgen_derive.notebooks.render import equation, latex, markdown, table, tidy, tidy_matrix, vanishes
+from coopgen_derive.paper import printed
 
 import coopgen
-from derivation import printed
-from derivation.description import load_arm
-from derivation.dynamics import christoffel_matrix, spatial_inertia, standard_dynamics, standard_values
-from derivation.kinematics import chain_kinematics
-from derivation.notebooks.render import equation, latex, markdown, table, tidy, tidy_matrix, vanishes
-from derivation.system import derive_arm
 
 SOURCE = "derivation/models/paper-arm.toml"
 t_start = time.perf_counter()

@@ -27,20 +27,21 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 import sympy as sp
-
-import coopgen
-from derivation import cooperative
-from derivation.cooperative_description import (
+from coopgen_derive.derive import closed_chain as cooperative
+from coopgen_derive.derive.kinematics import chain_kinematics
+from coopgen_derive.derive.system import derive_arm
+from coopgen_derive.describe.arm import load_arm
+from coopgen_derive.describe.cooperative import (
     GRASP_KINDS,
     MOTIONS,
     load_cooperative,
     mobility,
     parse_cooperative,
 )
-from derivation.description import DescriptionError, load_arm
-from derivation.kinematics import chain_kinematics
-from derivation.notebooks.render import equation, latex, markdown, table, tidy_matrix, vanishes
-from derivation.system import derive_arm
+from coopgen_derive.describe.fields import DescriptionError
+from coopgen_derive.notebooks.render import equation, latex, markdown, table, tidy_matrix, vanishes
+
+import coopgen
 
 t_start = time.perf_counter()
 ARM, PAPER, FACING = (Path(f"derivation/models/{n}.toml") for n in ("paper-arm", "paper", "facing"))

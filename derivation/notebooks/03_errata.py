@@ -30,10 +30,10 @@ import time
 import casadi as ca
 import numpy as np
 import sympy as sp
+from coopgen_derive.notebooks.render import equation, latex, markdown, table
+from coopgen_derive.paper import printed as P
 
 import coopgen
-from derivation import printed as P
-from derivation.notebooks.render import equation, latex, markdown, table
 
 t_start = time.perf_counter()
 model = coopgen.load_model("paper")

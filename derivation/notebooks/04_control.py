@@ -28,13 +28,13 @@ from types import SimpleNamespace
 import matplotlib.pyplot as plt
 import numpy as np
 import sympy as sp
+from coopgen_derive.notebooks.render import equation, markdown, table
 
 import coopgen
 from coopgen import controllers
 from coopgen import simulate as sim
 from coopgen.reproduce import paper_controller
 from coopgen.trajectories import QuinticTimeLaw, joint_reference, paper_path
-from derivation.notebooks.render import equation, markdown, table
 
 t_start = time.perf_counter()
 model = coopgen.load_model("paper")

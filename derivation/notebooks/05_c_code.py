@@ -29,9 +29,9 @@ import timeit
 from pathlib import Path
 
 import numpy as np
+from coopgen_derive.notebooks.render import markdown, table
 
 import coopgen
-from derivation.notebooks.render import markdown, table
 
 t_start = time.perf_counter()
 SYSTEM = "paper"

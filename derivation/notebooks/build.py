@@ -1,4 +1,4 @@
-"""``python -m derivation.notebooks.build [--out DIR] [names...]``: execute the notebooks.
+"""``python -m coopgen_derive.notebooks.build [--out DIR] [names...]``: execute the notebooks.
 
 Each ``NN_*.py`` (jupytext percent format) is converted to a notebook, executed top to bottom by
 a fresh kernel of this very interpreter (so the venv's packages, never a globally registered
@@ -62,7 +62,7 @@ def write(nb: nbformat.NotebookNode, out: Path, stem: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m derivation.notebooks.build", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m coopgen_derive.notebooks.build", description=__doc__)
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "docs")
     parser.add_argument("names", nargs="*", help="notebook stems or file names (default: all)")
     args = parser.parse_args(argv)

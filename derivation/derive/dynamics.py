@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .description import ArmDescription
-from .kinematics import ChainKinematics, skew
+from ..describe.arm import ArmDescription
+from ..describe.rotations import skew
+from .kinematics import ChainKinematics
 
 STANDARD_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 

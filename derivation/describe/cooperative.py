@@ -23,16 +23,17 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .description import (
-    ArmDescription,
+from .arm import ArmDescription, load_arm
+from .fields import (
     DescriptionError,
+    FieldReader,
     Parameterization,
-    _check_inertia,
-    _Reader,
-    load_arm,
+    check_inertia,
+    read_param_sets,
+    read_parameterization,
     read_toml,
 )
-from .kinematics import rot_axis
+from .rotations import rot_axis
 
 GRASP_KINDS = {"rigid": 6, "point": 3}  # constraint equations per grasp
 MOTIONS = {"free": 6, "translation": 3}  # coordinates of the object's pose
@@ -103,7 +104,7 @@ def load_cooperative(path: str | Path) -> CooperativeDescription:
     return parse_cooperative(data, path, sha256)
 
 
-def _angle(r: _Reader, value: Any, where: str) -> sp.Expr:
+def _angle(r: FieldReader, value: Any, where: str) -> sp.Expr:
     """An angle in radians: a number, or an expression such as "pi" or "pi/2" (kept exact)."""
     if isinstance(value, str):
         try:
@@ -118,7 +119,7 @@ def _angle(r: _Reader, value: Any, where: str) -> sp.Expr:
     return sp.Rational(repr(float(value))) if isinstance(value, float) else sp.Integer(value)
 
 
-def _pose(r: _Reader, table: Any, where: str) -> tuple[sp.Matrix, tuple[sp.Expr, sp.Expr, sp.Expr]]:
+def _pose(r: FieldReader, table: Any, where: str) -> tuple[sp.Matrix, tuple[sp.Expr, sp.Expr, sp.Expr]]:
     if not isinstance(table, dict):
         raise r.fail(where, table, "expected a table with origin and rpy")
     origin = sp.Matrix(r.vec3(table, "origin", f"{where}.origin"))
@@ -169,7 +170,7 @@ def _merge_quantities(
 
 
 def parse_cooperative(data: dict, path: Path, sha256: str = "") -> CooperativeDescription:
-    r0 = _Reader(path, {}, {})
+    r0 = FieldReader(path, {}, {})
     kind = data.get("kind")
     if kind != "cooperative":
         raise r0.fail("kind", kind, "expected 'cooperative'")
@@ -182,15 +183,13 @@ def parse_cooperative(data: dict, path: Path, sha256: str = "") -> CooperativeDe
 
     arms = _arms(r0, data, path, float(gravity))
     symbols, values = _merge_quantities(path, data.get("quantities", {}), arms)
-    r = _Reader(path, symbols, values)
+    r = FieldReader(path, symbols, values)
     obj = _object(r, data)
     grasps = _grasps(r, data, arms)
     _check_mobility(r, arms, obj, grasps)
 
-    from .description import _param_sets, _parameterization
-
-    param = _parameterization(r, r.get(data, "parameters", "parameters"), 0)
-    param_sets = _param_sets(r, data.get("param_sets", {}), len(param.names))
+    param = read_parameterization(r, r.get(data, "parameters", "parameters"), 0)
+    param_sets = read_param_sets(r, data.get("param_sets", {}), len(param.names))
     mu = None
     if "friction" in data:
         mu = r.get(data["friction"], "mu", "friction.mu")
@@ -214,7 +213,7 @@ def parse_cooperative(data: dict, path: Path, sha256: str = "") -> CooperativeDe
     )
 
 
-def _arms(r: _Reader, data: dict, path: Path, gravity: float) -> list[ArmPlacement]:
+def _arms(r: FieldReader, data: dict, path: Path, gravity: float) -> list[ArmPlacement]:
     raw = r.get(data, "arms", "arms")
     if not isinstance(raw, list) or not raw:
         raise r.fail("arms", raw, "expected a non-empty array of tables")
@@ -232,7 +231,7 @@ def _arms(r: _Reader, data: dict, path: Path, gravity: float) -> list[ArmPlaceme
         desc = load_arm(path.parent / file)
         if abs(desc.gravity - gravity) > 0:
             raise r.fail(f"{where}.description", file, f"its gravity {desc.gravity} differs from {gravity}")
-        origin, rpy = _pose(_Reader(path, {}, {}), r.get(entry, "base", f"{where}.base"), f"{where}.base")
+        origin, rpy = _pose(FieldReader(path, {}, {}), r.get(entry, "base", f"{where}.base"), f"{where}.base")
         if rpy[0] != 0 or rpy[1] != 0:
             # The arm was derived with gravity along its base's -z.
             raise r.fail(
@@ -245,7 +244,7 @@ def _arms(r: _Reader, data: dict, path: Path, gravity: float) -> list[ArmPlaceme
     return arms
 
 
-def _object(r: _Reader, data: dict) -> ObjectSpec:
+def _object(r: FieldReader, data: dict) -> ObjectSpec:
     raw = r.get(data, "object", "object")
     if not isinstance(raw, dict):
         raise r.fail("object", raw, "expected a table")
@@ -267,7 +266,7 @@ def _object(r: _Reader, data: dict) -> ObjectSpec:
             else inertia_raw.get(key, 0)
         )
         inertia[key] = r.expr(value, f"object.inertia.{key}")
-    _check_inertia(r, "object.inertia", inertia_raw, {k: r.number(v) for k, v in inertia.items()})
+    check_inertia(r, "object.inertia", inertia_raw, {k: r.number(v) for k, v in inertia.items()})
     motion = raw.get("motion", "free")
     if motion not in MOTIONS:
         raise r.fail("object.motion", motion, f"expected one of {sorted(MOTIONS)}")
@@ -275,7 +274,7 @@ def _object(r: _Reader, data: dict) -> ObjectSpec:
     return ObjectSpec(mass=mass, com=com, inertia=inertia, motion=motion, origin=origin, R=_rotation(rpy))
 
 
-def _grasps(r: _Reader, data: dict, arms: list[ArmPlacement]) -> list[Grasp]:
+def _grasps(r: FieldReader, data: dict, arms: list[ArmPlacement]) -> list[Grasp]:
     raw = r.get(data, "grasps", "grasps")
     if not isinstance(raw, list) or not raw:
         raise r.fail("grasps", raw, "expected a non-empty array of tables")
@@ -309,7 +308,7 @@ def mobility(arms: list[ArmPlacement], obj: ObjectSpec, grasps: list[Grasp]) -> 
     return coords - sum(GRASP_KINDS[g.kind] for g in grasps)
 
 
-def _check_mobility(r: _Reader, arms: list[ArmPlacement], obj: ObjectSpec, grasps: list[Grasp]) -> None:
+def _check_mobility(r: FieldReader, arms: list[ArmPlacement], obj: ObjectSpec, grasps: list[Grasp]) -> None:
     """The reduced coordinates are the first arm's joints, so the chain must have exactly n_1 DoF,
     and the object's pose must follow from the first arm's joints alone."""
     n1 = arms[0].n

@@ -9,13 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
 import sympy as sp
 
-from .description import ArmDescription
+from ..describe.arm import ArmDescription
+from .base_parameters import BaseParameters, base_parameters, regressor_samples
 from .dynamics import christoffel_matrix, standard_dynamics
 from .kinematics import chain_kinematics
-from .regressor import BaseParameters, LinearModel, base_parameters, linear_model, rate_symbols, regressor
+from .regressor import LinearModel, linear_model, rate_symbols, regressor
 
 
 @dataclass
@@ -69,17 +69,6 @@ class DerivedSystem:
             },
             **self.extra,
         }
-
-
-def regressor_samples(
-    Y: sp.Matrix, args: list[list[sp.Symbol]], count: int = 60, seed: int = 1
-) -> np.ndarray:
-    f = sp.lambdify(args, Y, "numpy", cse=True)
-    rng = np.random.default_rng(seed)
-    rows = [
-        np.asarray(f(*[rng.uniform(-np.pi, np.pi, len(s)) for s in args]), dtype=float) for _ in range(count)
-    ]
-    return np.vstack(rows)
 
 
 def derive_arm(desc: ArmDescription, source: str) -> DerivedSystem:

@@ -13,12 +13,12 @@ form. Two parameterisations are supported:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from fractions import Fraction
 
 import numpy as np
 import sympy as sp
 
-from .description import ArmDescription, DescriptionError
+from ..describe.arm import ArmDescription
+from ..describe.fields import DescriptionError
 from .dynamics import StandardDynamics, christoffel_matrix, standard_values
 
 
@@ -79,7 +79,7 @@ def _standard_model(desc: ArmDescription, dyn: StandardDynamics, values) -> Line
     return LinearModel(dyn.q, list(desc.parameterization.names), H_k, G_k, nominal)
 
 
-def _monomials(expr: sp.Expr, quantities: set[sp.Symbol]) -> dict[sp.Expr, sp.Expr]:
+def monomials(expr: sp.Expr, quantities: set[sp.Symbol]) -> dict[sp.Expr, sp.Expr]:
     """expr as {monomial in the quantities: coefficient free of them}."""
     out: dict[sp.Expr, sp.Expr] = {}
     for term in sp.Add.make_args(sp.expand(expr)):
@@ -97,7 +97,7 @@ def _named_model(desc: ArmDescription, dyn: StandardDynamics, values) -> LinearM
     assert exprs is not None
     subs = {p: v for link_p, link_v in zip(dyn.params, values) for p, v in zip(link_p, link_v)}
 
-    pi_monos = [_monomials(e, quantities) for e in exprs]
+    pi_monos = [monomials(e, quantities) for e in exprs]
     for name, monos in zip(names, pi_monos):
         bad = [m for m, c in monos.items() if not c.is_number]
         if bad:
@@ -114,7 +114,7 @@ def _named_model(desc: ArmDescription, dyn: StandardDynamics, values) -> LinearM
     left_inverse = (A.T * A).inv() * A.T
 
     def split(entry: sp.Expr, where: str) -> list[sp.Expr]:
-        monos = _monomials(entry.subs(subs), quantities)
+        monos = monomials(entry.subs(subs), quantities)
         uncovered = [m for m in monos if m not in basis and sp.expand(monos[m]) != 0]
         if uncovered:
             m = uncovered[0]
@@ -152,60 +152,3 @@ def _check_consistent(desc: ArmDescription, residual: sp.Matrix, q: list[sp.Symb
                 f"{desc.path}: field 'parameters.expressions': {where} cannot be written in these "
                 f"parameters (residual {np.max(np.abs(r)):.3g})"
             )
-
-
-@dataclass
-class BaseParameters:
-    """pi_base = pi[independent] + K^T pi[dependent]: the combinations the regressor identifies."""
-
-    independent: list[int]
-    dependent: list[int]
-    K: np.ndarray  # Y[:, dependent] = Y[:, independent] @ K
-    zero_columns: list[int]
-
-    def expressions(self, names: list[str]) -> list[str]:
-        out = []
-        for row, i in enumerate(self.independent):
-            terms = [names[i]]
-            for col, j in enumerate(self.dependent):
-                c = self.K[row, col]
-                if abs(c) > 1e-12:
-                    terms.append(_term(c, names[j]))
-            out.append(" + ".join(terms).replace("+ -", "- "))
-        return out
-
-
-def _fmt(c: float) -> str:
-    # A short fraction (9/20, 481/225) where the coefficient is one; otherwise decimals, not a
-    # rational approximation such as 164628356613/748212015382 that reads as exact and is not.
-    r = Fraction(c).limit_denominator(10_000)
-    return str(r) if abs(float(r) - c) < 1e-12 * max(1.0, abs(c)) else f"{c:.12g}"
-
-
-def _term(c: float, name: str) -> str:
-    if abs(c - 1) < 1e-12:
-        return name
-    return f"-{name}" if abs(c + 1) < 1e-12 else f"{_fmt(c)}*{name}"
-
-
-def base_parameters(samples: np.ndarray, tol: float = 1e-9) -> BaseParameters:
-    """Gautier's numerical method: stack Y at random states and find its column space.
-
-    ``samples`` is (rows, p). Columns are taken greedily in order, so earlier parameters are the
-    ones kept and later, dependent ones are folded into them.
-    """
-    p = samples.shape[1]
-    scale = np.linalg.norm(samples, axis=0)
-    zero = [j for j in range(p) if scale[j] <= tol * max(1.0, scale.max())]
-    independent: list[int] = []
-    for j in range(p):
-        if j in zero:
-            continue
-        trial = samples[:, independent + [j]]
-        if np.linalg.matrix_rank(trial, tol=tol * np.linalg.norm(trial, 2)) > len(independent):
-            independent.append(j)
-    dependent = [j for j in range(p) if j not in independent]
-    Yb = samples[:, independent]
-    K, *_ = np.linalg.lstsq(Yb, samples[:, dependent], rcond=None)
-    K[np.abs(K) < 1e-12] = 0.0
-    return BaseParameters(independent, dependent, K, zero)

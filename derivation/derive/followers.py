@@ -16,20 +16,32 @@ cooperative ones.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .emit.casadi import spd_solve, to_casadi
+from ..emit.casadi.printer import spd_solve, to_casadi
 
 if TYPE_CHECKING:
-    from .cooperative import Follower
-    from .cooperative_description import CooperativeDescription
+    from ..describe.cooperative import CooperativeDescription
     from .system import DerivedSystem
 
 NEWTON_STEPS = 8  # from the predictor the error falls quadratically: 8 steps reach machine precision
+
+
+@dataclass
+class Follower:
+    """An arm i >= 2 whose joints follow the first arm's through its point contact."""
+
+    index: int
+    system: DerivedSystem
+    contact: sp.Matrix  # the contact point in arm i's base frame, as a function of q
+    q_nominal: np.ndarray
+    identity: bool  # phi_i(q) = q exactly
+    raw_map: sp.Matrix | None = None  # arm i's raw parameters = raw_map * pi
 
 
 def _mat(x: ca.SX, rows: int, cols: int) -> ca.SX:

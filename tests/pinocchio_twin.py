@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .description import load_arm
+from coopgen_derive.describe.arm import load_arm
 
 
 def pinocchio_model(path: str | Path) -> tuple[Any, Any]:

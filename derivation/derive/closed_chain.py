@@ -34,12 +34,14 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .cooperative_description import CooperativeDescription, load_cooperative
-from .description import DescriptionError
+from ..describe.cooperative import CooperativeDescription, load_cooperative
+from ..describe.fields import DescriptionError
+from .base_parameters import base_parameters, regressor_samples
 from .dynamics import christoffel_matrix, spatial_inertia, standard_values
+from .followers import Follower, build_functions
 from .kinematics import chain_kinematics, joint_symbols
-from .regressor import LinearModel, _monomials, base_parameters, rate_symbols, regressor
-from .system import DerivedSystem, derive_arm, regressor_samples
+from .regressor import LinearModel, monomials, rate_symbols, regressor
+from .system import DerivedSystem, derive_arm
 
 SINGULAR_TOL = 1e-6  # smallest / largest singular value of a tool Jacobian at the nominal pose
 OBJECT_PARAMS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -53,18 +55,6 @@ class RawPart:
     poly: sp.Expr
     X: sp.Matrix
     G: sp.Matrix
-
-
-@dataclass
-class Follower:
-    """An arm i >= 2 whose joints follow the first arm's through its point contact."""
-
-    index: int
-    system: DerivedSystem
-    contact: sp.Matrix  # the contact point in arm i's base frame, as a function of q
-    q_nominal: np.ndarray
-    identity: bool  # phi_i(q) = q exactly
-    raw_map: sp.Matrix | None = None  # arm i's raw parameters = raw_map * pi
 
 
 class _IKModel:
@@ -223,7 +213,7 @@ class ParameterMatch:
         self.quantities = set(desc.quantities)
         exprs = desc.parameterization.expressions
         assert exprs is not None
-        self.monos = [_monomials(e, self.quantities) for e in exprs]
+        self.monos = [monomials(e, self.quantities) for e in exprs]
         for name, monos in zip(desc.parameterization.names, self.monos):
             if any(not c.is_number for c in monos.values()):
                 raise desc.fail(
@@ -241,7 +231,7 @@ class ParameterMatch:
 
     def row(self, label: str, poly: sp.Expr) -> sp.Matrix:
         """The 1 x K row b with poly = b . pi (exactly), or an error naming the raw parameter."""
-        monos = _monomials(poly, self.quantities)
+        monos = monomials(poly, self.quantities)
         uncovered = [m for m, c in monos.items() if m not in self.basis and sp.expand(c) != 0]
         if uncovered:
             raise self.desc.fail(
@@ -355,8 +345,6 @@ def derive_cooperative(path: Path, source: str, derived: dict[str, DerivedSystem
         gravity=desc.gravity,
         extra=extra,
     )
-    from .cooperative_casadi import build_functions
-
     H_s = lin.H(pi)
     C_s = christoffel_matrix(H_s, q, qd)
     G_s = lin.G(pi)
