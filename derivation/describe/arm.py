@@ -29,6 +29,16 @@ from .fields import (
 
 
 @dataclass(frozen=True)
+class JointLimits:
+    """A joint's limits as a URDF gives them; None where there is no limit."""
+
+    lower: float | None = None  # rad (revolute) or m (prismatic)
+    upper: float | None = None
+    velocity: float | None = None  # rad/s or m/s
+    effort: float | None = None  # N m or N
+
+
+@dataclass(frozen=True)
 class Link:
     name: str
     joint_origin: tuple[sp.Expr, sp.Expr, sp.Expr]
@@ -38,6 +48,8 @@ class Link:
     com: tuple[sp.Expr, sp.Expr, sp.Expr]
     # Inertia about the centre of mass, in the link frame: xx, yy, zz, xy, xz, yz.
     inertia: dict[str, sp.Expr]
+    joint_type: str = "revolute"  # or "prismatic": q_i is a displacement along the axis (m)
+    limits: JointLimits | None = None
 
 
 @dataclass
@@ -54,6 +66,8 @@ class ArmDescription:
     param_sets: dict[str, list[float]] = field(default_factory=dict)
     ik_branch: tuple[int, int] | None = None  # (joint index, sign) the preferred IK branch has
     sha256: str = ""
+    # The tool frame's orientation in the tool link's frame (URDF rpy); tool_point is its origin.
+    tool_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def n(self) -> int:
