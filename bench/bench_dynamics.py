@@ -159,7 +159,7 @@ def lambdified(model: coopgen.Model):
     import sympy as sp
     from coopgen_derive.generate import MODELS, derive
 
-    needed = [arm["system"] for arm in model.meta.get("cooperative", {}).get("arms", [])] + [model.name]
+    needed = [arm.system for arm in (model.info.cooperative.arms if model.info.cooperative else [])] + [model.name]
     derived: dict = {}
     for name in dict.fromkeys(needed):
         s = derive(MODELS / f"{name}.toml", derived)

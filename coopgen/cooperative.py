@@ -13,47 +13,20 @@ internal torques that the reduced coordinates do not feel.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-import casadi as ca
 import numpy as np
+
+from .errors import EvaluationError, InputError
 
 if TYPE_CHECKING:
     from .model import Array, Model
 
 RESIDUAL_TOL = 1e-9  # m: a follower's tool point further than this from its contact has no solution
-PER_ARM = ("arm_configurations", "constraint_map", "constraint_residual", "squeeze_torques")
-
-
-def _call(model: Model, name: str, q: np.ndarray) -> np.ndarray:
-    """The per-arm maps come from their saved CasADi Functions whatever the model's backend (the
-    C sources carry the dynamics only)."""
-    cache = model.__dict__.setdefault("_per_arm_functions", {})
-    if name not in cache:
-        path = model.folder / f"{name}.casadi"
-        if not path.exists():
-            raise FileNotFoundError(f"{path} is missing: run `make generate`")
-        cache[name] = ca.Function.load(str(path))
-    return np.asarray(cache[name](q), dtype=float)
-
-
-def printed_regressor(model: Model) -> Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
-    """The paper's appendix Y0(q, q', v0, a0) exactly as printed (``printed_Y.casadi``, written by the
-    errata step for "paper"): ``f(q, qd, v, a) -> 3 x 12``, for running a controller on it."""
-    path = model.folder / "printed_Y.casadi"
-    if not path.exists():
-        raise ValueError(f"model {model.name!r}: no printed regressor ({path} is missing)")
-    f = ca.Function.load(str(path))
-
-    def Y(q: np.ndarray, qd: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        return np.asarray(f(q, qd, v, a), dtype=float)
-
-    return Y
 
 
 def arm_sizes(model: Model) -> list[int]:
-    return [int(a["n_joints"]) for a in model.meta["cooperative"]["arms"]]
+    return model.info.arm_sizes
 
 
 def _split(model: Model, x: np.ndarray) -> list[Array]:
@@ -66,15 +39,15 @@ def _split(model: Model, x: np.ndarray) -> list[Array]:
 
 def has_closure_check(model: Model) -> bool:
     """Whether the following arms are solved numerically (and so can fail to close the chain)."""
-    return "constraint_residual" in model.meta["functions"]
+    return model.backend.has("constraint_residual")
 
 
 def check_closure(model: Model, q: Array) -> None:
-    """Raise ``ValueError`` where the following arms cannot keep their contacts: there the
-    reduced dynamics would be numbers of an open chain, not of this system."""
-    residual = _call(model, "constraint_residual", q).ravel()
+    """Raise :class:`EvaluationError` where the following arms cannot keep their contacts: there
+    the reduced dynamics would be numbers of an open chain, not of this system."""
+    residual = model.backend.call("constraint_residual", q).ravel()
     if not np.all(np.isfinite(residual)) or np.max(np.abs(residual)) > RESIDUAL_TOL:
-        raise ValueError(
+        raise EvaluationError(
             f"q = {q.tolist()}: the following arms cannot keep their contacts (contact residual "
             f"{np.max(np.abs(residual)):.3g} m); q is outside the closed chain's workspace"
         )
@@ -83,12 +56,12 @@ def check_closure(model: Model, q: Array) -> None:
 def arm_configurations(model: Model, q: Array) -> list[Array]:
     if has_closure_check(model):
         check_closure(model, q)
-    return _split(model, _call(model, "arm_configurations", q).ravel())
+    return _split(model, model.backend.call("arm_configurations", q).ravel())
 
 
 def constraint_maps(model: Model, q: Array) -> list[Array]:
     """W_i(q) with q_i' = W_i q', one matrix per arm."""
-    W = _call(model, "constraint_map", q)
+    W = model.backend.call("constraint_map", q)
     out, k = [], 0
     for n in arm_sizes(model):
         out.append(W[k : k + n, :])
@@ -97,10 +70,10 @@ def constraint_maps(model: Model, q: Array) -> list[Array]:
 
 
 def distribute(model: Model, q: Array, tau: Array, squeeze: float) -> list[Array]:
-    W = _call(model, "constraint_map", q)
+    W = model.backend.call("constraint_map", q)
     P = W @ np.linalg.solve(W.T @ W, tau)
     if squeeze != 0.0:
-        if "squeeze_torques" not in model.meta["functions"]:
-            raise ValueError(f"squeeze = {squeeze}: {model.name!r} has no contact line (it needs two grasps)")
-        P = P + squeeze * _call(model, "squeeze_torques", q).ravel()
+        if not model.backend.has("squeeze_torques"):
+            raise InputError(f"squeeze = {squeeze}: {model.name!r} has no contact line (it needs two grasps)")
+        P = P + squeeze * model.backend.call("squeeze_torques", q).ravel()
     return _split(model, P)

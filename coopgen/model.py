@@ -1,197 +1,216 @@
 """``load_model`` and :class:`Model`: one API over every generated system and backend.
 
 Pinocchio-like: a model is loaded once; each algorithm is a method taking plain arrays, with the
-parameter vector ``pi`` last (defaulting to the description's nominal values).
+parameter vector ``pi`` last (defaulting to the description's nominal values). Every argument is
+checked against ``coopgen.contract`` before the backend sees it, and every result is checked to be
+finite: a bad argument is an :class:`~coopgen.errors.InputError`, a model without an answer there an
+:class:`~coopgen.errors.EvaluationError` (both ``ValueError``), the same on every backend.
 """
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from .backends.casadi import CasadiBackend
+from . import cooperative
+from .arrays import Array, as_array, as_vector
+from .backends import Backend
+from .backends.casadi import CasadiBackend, system_sizes
+from .contract import ARGS, FUNCTIONS
+from .control import Controller
+from .errors import EvaluationError, InputError
+from .ik import Branch, PointKinematics, solve_ik
+from .schema import SystemInfo, read_system_info
+from .systems import MODEL_FILE, available_systems, find_system
 
-GENERATED = Path(os.environ.get("COOPGEN_GENERATED", Path(__file__).resolve().parent.parent / "generated"))
-
-Array = NDArray[np.float64]
+BACKENDS = ("casadi", "c")
 
 
-def available_models(root: Path | None = None) -> list[str]:
-    """Names of the systems in ``generated/``."""
-    root = root or GENERATED
-    return sorted(p.parent.name for p in root.glob("*/model.json"))
+def available_models() -> list[str]:
+    """Names of the systems ``load_model`` finds (``$COOPGEN_PATH``, then the shipped ones)."""
+    return sorted(available_systems())
 
 
-def load_model(name_or_path: str | Path, backend: str = "casadi") -> Model:
-    """Load a generated system by name (``"paper-arm"``) or by the path of its folder in
-    ``generated/``. ``backend`` is ``"casadi"`` (saved Functions) or ``"c"`` (the generated C,
-    compiled once into a cache)."""
-    path = Path(name_or_path)
-    folder = path if (path / "model.json").exists() else GENERATED / str(name_or_path)
-    if not (folder / "model.json").exists():
-        raise ValueError(
-            f"model {str(name_or_path)!r}: no generated system there; "
-            f"available: {', '.join(available_models()) or 'none (run `make generate`)'}"
-        )
-    meta = json.loads((folder / "model.json").read_text())
+def load_model(name_or_path: str | os.PathLike[str], backend: str = "casadi") -> Model:
+    """Load a generated system by name (``"paper-arm"``) or by the path of its folder.
+    ``backend`` is ``"casadi"`` (saved Functions) or ``"c"`` (the generated C, compiled once into a
+    cache)."""
+    if backend not in BACKENDS:
+        raise InputError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+    folder = find_system(name_or_path)
+    info = read_system_info(folder / MODEL_FILE)
     if backend == "casadi":
-        impl: Any = CasadiBackend(folder, sorted(meta["functions"]))
-    elif backend == "c":
-        from .backends.c import CBackend
-
-        impl = CBackend(folder, meta)
+        impl: Backend = CasadiBackend(folder, info)
     else:
-        raise ValueError(f"backend {backend!r}: expected 'casadi' or 'c'")
-    return Model(folder, meta, impl)
+        from .backends.c import CBackend  # compiles on load: only when asked for
 
-
-def as_vector(x: ArrayLike, n: int, name: str) -> Array:
-    """``x`` as a float vector of length ``n``; a wrong shape or a non-finite entry is a
-    ``ValueError`` naming the argument."""
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected {n} numbers, got {x!r}") from None
-    if arr.shape != (n,):
-        if arr.size == n and arr.ndim == 2 and 1 in arr.shape:
-            arr = arr.reshape(n)
-        else:
-            raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: contains a non-finite value: {arr.tolist()}")
-    return arr
+        impl = CBackend(folder, info)
+    return Model(folder, info, impl)
 
 
 class Model:
     """A generated system: joint-space dynamics, regressor and tool kinematics."""
 
-    def __init__(self, folder: Path, meta: dict[str, Any], backend: Any):
+    def __init__(self, folder: Path, info: SystemInfo, backend: Backend):
         self.folder = folder
-        self.meta = meta
+        self.info = info
         self.backend = backend
-        self.name: str = meta["name"]
-        self.kind: str = meta["kind"]
-        self.n: int = int(meta["n_joints"])
-        self.param_names: list[str] = list(meta["param_names"])
-        self.param_sets: dict[str, Array] = {
-            k: np.asarray(v, dtype=float) for k, v in meta["param_sets"].items()
-        }
-        self.base_parameters: list[str] = list(meta["base_parameters"]["expressions"])
-        self.gravity: float = float(meta["gravity"])
-        self._closure_checked = "constraint_residual" in meta["functions"]
+        self.name = info.name
+        self.kind = info.kind
+        self.n = info.n_joints
+        self.param_names = list(info.param_names)
+        self.param_sets = {k: np.asarray(v, dtype=float) for k, v in info.param_sets.items()}
+        self.base_parameters = list(info.base_parameters.expressions)
+        self.gravity = info.gravity
+        self.sizes = system_sizes(info)
+        self._closure_checked = "constraint_residual" in info.functions
+        branch = info.ik_branch
+        self._point = PointKinematics(
+            self.n,
+            self.tool_position,
+            self.tool_jacobian,
+            repr(self.name),
+            Branch(branch.joint, branch.sign) if branch else None,
+        )
 
     def __repr__(self) -> str:
-        return (
-            f"Model({self.name!r}, n={self.n}, params={len(self.param_names)}, backend={self.backend.name!r})"
-        )
+        return f"Model({self.name!r}, n={self.n}, params={self.n_params}, backend={self.backend.name!r})"
 
     @property
     def n_params(self) -> int:
         return len(self.param_names)
 
-    # --- argument handling -------------------------------------------------------------------
-    def _q(self, x: ArrayLike, name: str) -> Array:
-        return as_vector(x, self.n, name)
+    @property
+    def is_cooperative(self) -> bool:
+        return self.kind == "cooperative"
 
-    def _q_chain(self, q: ArrayLike) -> Array:
-        """Joint angles at which the dynamics are evaluated: for a chain closed by numerical
-        inverse kinematics, also checked to keep every contact."""
-        qv = self._q(q, "q")
-        if self._closure_checked:
-            from .cooperative import check_closure
+    @property
+    def q_nominal(self) -> Array:
+        """A configuration inside the system's workspace: a cooperative system's nominal pose
+        (where every arm reaches its contact), else the zero pose."""
+        if self.info.cooperative is not None:
+            return np.asarray(self.info.cooperative.arms[0].q_nominal, dtype=float)
+        return np.zeros(self.n)
 
-            check_closure(self, qv)
-        return qv
-
-    def _pi(self, pi: ArrayLike | None) -> Array:
-        if pi is None:
-            return self.param_sets["nominal"]
-        return as_vector(pi, self.n_params, "pi")
+    # --- calling the contract's functions ----------------------------------------------------
+    def _call(self, name: str, *args: Any) -> Array:
+        spec = FUNCTIONS[name]
+        values = []
+        for arg_name, x in zip(spec.inputs, args):
+            if arg_name == "pi" and x is None:
+                values.append(self.param_sets["nominal"])
+            else:
+                values.append(as_array(x, ARGS[arg_name].size(self.sizes), arg_name))
+        if self._closure_checked and spec.inputs[0] == "q" and name in _CLOSED_CHAIN:
+            cooperative.check_closure(self, values[0])
+        out = self.backend.call(name, *values)
+        if not np.all(np.isfinite(out)):
+            raise EvaluationError(f"{name}: the result is not finite at {_describe(spec.inputs, values)}")
+        return out
 
     # --- dynamics ----------------------------------------------------------------------------
     def H(self, q: ArrayLike, pi: ArrayLike | None = None) -> Array:
         """Joint-space inertia matrix H(q), n x n."""
-        return self.backend.call("H", self._q_chain(q), self._pi(pi))
+        return self._call("H", q, pi)
 
     def C(self, q: ArrayLike, qd: ArrayLike, pi: ArrayLike | None = None) -> Array:
         """Coriolis/centrifugal matrix in Christoffel form: H' - 2C is skew."""
-        return self.backend.call("C", self._q_chain(q), self._q(qd, "qd"), self._pi(pi))
+        return self._call("C", q, qd, pi)
 
     def G(self, q: ArrayLike, pi: ArrayLike | None = None) -> Array:
         """Gravity torques G(q), length n."""
-        return self.backend.call("G", self._q_chain(q), self._pi(pi)).reshape(self.n)
+        return self._call("G", q, pi)
 
     def Y(self, q: ArrayLike, qd: ArrayLike, v: ArrayLike, a: ArrayLike) -> Array:
         """Slotine-Li regressor: Y(q, q', v, a) pi = H a + C(q, q') v + G, n x n_params."""
-        return self.backend.call("Y", self._q_chain(q), self._q(qd, "qd"), self._q(v, "v"), self._q(a, "a"))
+        return self._call("Y", q, qd, v, a)
 
     def inverse_dynamics(
         self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, pi: ArrayLike | None = None
     ) -> Array:
         """tau = H qdd + C qd + G."""
-        args = (self._q_chain(q), self._q(qd, "qd"), self._q(qdd, "qdd"), self._pi(pi))
-        return self.backend.call("inverse_dynamics", *args).reshape(self.n)
+        return self._call("inverse_dynamics", q, qd, qdd, pi)
 
     def forward_dynamics(
         self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, pi: ArrayLike | None = None
     ) -> Array:
-        """qdd = H^-1 (tau - C qd - G)."""
-        args = (self._q_chain(q), self._q(qd, "qd"), self._q(tau, "tau"), self._pi(pi))
-        return self.backend.call("forward_dynamics", *args).reshape(self.n)
+        """qdd = H^-1 (tau - C qd - G); an :class:`EvaluationError` where H(q, pi) is not positive
+        definite (no physical body has such parameters)."""
+        return self._call("forward_dynamics", q, qd, tau, pi)
 
     # --- kinematics --------------------------------------------------------------------------
     def tool_position(self, q: ArrayLike) -> Array:
         """Tool point in the base frame, metres."""
-        return self.backend.call("tool_position", self._q(q, "q")).reshape(3)
+        return self._call("tool_position", q)
 
     def tool_jacobian(self, q: ArrayLike) -> Array:
         """d(tool position)/dq, 3 x n."""
-        return self.backend.call("tool_jacobian", self._q(q, "q"))
+        return self._call("tool_jacobian", q)
 
     def tool_jdot_qd(self, q: ArrayLike, qd: ArrayLike) -> Array:
         """J'(q, q') q', the velocity-product part of the tool's acceleration."""
-        return self.backend.call("tool_jdot_qd", self._q(q, "q"), self._q(qd, "qd")).reshape(3)
+        return self._call("tool_jdot_qd", q, qd)
 
     def ik(self, p: ArrayLike, q0: ArrayLike | None = None) -> Array:
         """Joint angles that put the tool point at ``p`` (the description's preferred branch,
         elbow-up for the paper's arm). A point out of reach raises ``ValueError``."""
-        from .kinematics import inverse_kinematics
+        start = None if q0 is None else as_vector(q0, self.n, "q0")
+        return solve_ik(self._point, as_vector(p, 3, "p"), start)
 
-        return inverse_kinematics(self, as_vector(p, 3, "p"), None if q0 is None else self._q(q0, "q0"))
+    # --- controllers -------------------------------------------------------------------------
+    def controller_step(
+        self, ctrl: Controller, q: ArrayLike, qd: ArrayLike, q_des: ArrayLike, qd_des: ArrayLike,
+        qdd_des: ArrayLike, x: ArrayLike | None = None,
+    ) -> tuple[Array, ...]:  # fmt: skip
+        """One evaluation of ``ctrl`` (bound to this model) at a state and reference sample, with
+        the controller's state ``x`` (pi_hat for the adaptive law): its C step on the C backend,
+        its Python reference otherwise. Returns the step's outputs (tau first)."""
+        bound = ctrl.bind(self)
+        state = bound.initial_state() if x is None else as_vector(x, len(bound.initial_state()), "x")
+        if not self.backend.has(bound.step.name):
+            return bound.reference_step(self, q, qd, q_des, qd_des, qdd_des, state)
+        reference = [
+            as_vector(v, self.n, k) for v, k in zip((q, qd, q_des, qd_des, qdd_des), bound.step.inputs)
+        ]
+        return tuple(self.backend.call_all(bound.step.name, *reference, *bound.step_inputs(state)))
 
     # --- cooperative systems -----------------------------------------------------------------
-    @property
-    def is_cooperative(self) -> bool:
-        return self.kind == "cooperative"
-
     def arm_configurations(self, q: ArrayLike) -> list[Array]:
         """Every arm's joint vector at reduced coordinates ``q`` (arm 1's joints); for a single
         arm, ``[q]``. A ``q`` at which an arm cannot keep its contact raises ``ValueError``."""
-        qv = self._q(q, "q")
+        qv = as_vector(q, self.n, "q")
         if not self.is_cooperative:
             return [qv.copy()]
-        from .cooperative import arm_configurations
-
-        return arm_configurations(self, qv)
+        return cooperative.arm_configurations(self, qv)
 
     def distribute(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, squeeze: float = 0.0) -> list[Array]:
         """Per-arm joint torques P_i whose reduced torque sum_i W_i^T P_i is ``tau``: the
         minimum-norm split (equal sharing when the arms move alike), plus ``squeeze`` newtons of
         internal force along the contact line (positive compresses the object), which adds no
         reduced torque. For a single arm, ``[tau]``."""
-        qv, tv = self._q(q, "q"), self._q(tau, "tau")
-        self._q(qd, "qd")
+        qv, tv = as_vector(q, self.n, "q"), as_vector(tau, self.n, "tau")
+        as_vector(qd, self.n, "qd")
         if not np.isfinite(squeeze):
-            raise ValueError(f"squeeze: must be finite, got {squeeze!r}")
+            raise InputError(f"squeeze: must be finite, got {squeeze!r}")
         if not self.is_cooperative:
             if squeeze != 0.0:
-                raise ValueError(f"squeeze = {squeeze}: {self.name!r} is one arm, it has no contact line")
+                raise InputError(f"squeeze = {squeeze}: {self.name!r} is one arm, it has no contact line")
             return [tv.copy()]
-        from .cooperative import distribute
+        return cooperative.distribute(self, qv, tv, float(squeeze))
 
-        return distribute(self, qv, tv, float(squeeze))
+
+# The functions whose value at q needs the closed chain to exist there.
+_CLOSED_CHAIN = {"H", "C", "G", "Y", "inverse_dynamics", "forward_dynamics"}
+
+
+def _describe(names: tuple[str, ...], values: list[Array]) -> str:
+    """The arguments' ranges, for a message: ``q in [-0.3, 1.2], pi in [0.01, 3]``."""
+    parts = []
+    for name, v in zip(names, values):
+        a = np.asarray(v)
+        parts.append(f"{name} in [{a.min():.3g}, {a.max():.3g}]" if a.size else name)
+    return ", ".join(parts)

@@ -33,10 +33,13 @@ MODELS = Path(__file__).resolve().parent / "models"
 # returns metadata to record. Later stages (C sources, errata) append themselves here.
 Emitter = Callable[[DerivedSystem, Path], dict]
 EMITTERS: list[tuple[str, Emitter]] = [("casadi", emit_casadi.emit), ("c", emit_c.emit)]
+# Steps that see each derived system before it is written (a system may gain functions).
+Hook = Callable[[DerivedSystem], None]
+HOOKS: list[Hook] = [errata.add_printed_regressor]
 # Steps that run once after every system is written, with all derived systems and the output root
-# (the C example and Makefile in c/ cover every system).
+# (the paper's errata compare two of them).
 Finisher = Callable[[dict[str, DerivedSystem], Path], None]
-FINISHERS: list[tuple[str, Finisher]] = [("c", emit_c.finish), ("errata", errata.finish)]
+FINISHERS: list[tuple[str, Finisher]] = [("errata", errata.finish)]
 
 
 def _relative(path: Path) -> str:
@@ -92,6 +95,8 @@ def generate(out: Path, models: list[Path], log=print) -> None:
             if sys_.name in derived:
                 raise DescriptionError(f"{path}: field 'name' = {sys_.name!r}: another description has it")
             derived[sys_.name] = sys_
+            for hook in HOOKS:
+                hook(sys_)
             write_system(sys_, staging / sys_.name)
             index[sys_.name] = {"kind": sys_.kind, "source": sys_.source, "source_sha256": sys_.source_sha256}
             seconds = time.perf_counter() - t0
@@ -101,8 +106,8 @@ def generate(out: Path, models: list[Path], log=print) -> None:
         (staging / "index.json").write_text(json.dumps(index, indent=2, sort_keys=True) + "\n")
         (staging / "README.md").write_text(
             "# generated/\n\nWritten by `make generate` from `derivation/models/`; do not edit.\n"
-            "Each folder is one system: `model.json` (parameters, base parameters, operation counts)\n"
-            "and one saved CasADi `Function` per `*.casadi` file.\n"
+            "Each folder is one system: `model.json` (parameters, base parameters, operation counts),\n"
+            "one saved CasADi `Function` per `*.casadi` file, and `c/`, its standalone C.\n"
         )
         _swap(staging, out)
     except BaseException:

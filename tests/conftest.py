@@ -91,7 +91,7 @@ def _evaluate_many(model_or_function, *args) -> np.ndarray:
     if isinstance(model_or_function, ca.Function):
         f = model_or_function
     else:
-        f, args = model_or_function.backend.function(args[0]), args[1:]
+        f, args = model_or_function.backend.casadi_function(args[0]), args[1:]
     arrays = [np.asarray(a, dtype=float) for a in args]
     count = max(a.shape[0] for a in arrays if a.ndim == 2)
     cols = [np.tile(a[:, None], (1, count)) if a.ndim == 1 else a.T for a in arrays]

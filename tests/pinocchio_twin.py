@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from coopgen_derive.describe.arm import load_arm
 
 

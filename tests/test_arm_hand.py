@@ -7,6 +7,8 @@ textbook two-link arm of Spong, Hutchinson & Vidyasagar in the vertical plane.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -234,7 +236,7 @@ def test_paper_base_parameters_follow_from_the_hand_regressor(paper):
     dependent: six base parameters, pi2 + pi3 and pi6 + pi7 among them."""
     Y = np.vstack([paper_Y(*s) for s in _states(3, 7, count=40)])
     assert np.linalg.matrix_rank(Y, tol=1e-9 * np.linalg.norm(Y, 2)) == 6
-    base = paper.meta["base_parameters"]
+    base = dataclasses.asdict(paper.info.base_parameters)
     assert base["rank"] == 6
     assert base["expressions"] == ["pi1", "pi2 + pi3", "pi4", "pi5", "pi6 + pi7", "pi8"]
 
@@ -242,4 +244,4 @@ def test_paper_base_parameters_follow_from_the_hand_regressor(paper):
 def test_planar_textbook_parameters_are_all_identifiable(planar):
     Y = np.vstack([spong_Y(*s) for s in _states(2, 8, count=40)])
     assert np.linalg.matrix_rank(Y, tol=1e-9 * np.linalg.norm(Y, 2)) == 5
-    assert planar.meta["base_parameters"]["expressions"] == planar.param_names
+    assert planar.info.base_parameters.expressions == planar.param_names

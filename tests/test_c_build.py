@@ -1,6 +1,6 @@
-"""The generated C (generated/c/): every file compiles with strict C99 flags, each system's library
-needs no symbol but libm's and exports only its own prefix, the example builds with the generated
-Makefile and runs, and the runtime's C backend compiles once into its cache."""
+"""The generated C (generated/<system>/c/): every file compiles with strict C99 flags, each system's
+library needs no symbol but libm's and exports only its own prefix, each system's example builds with
+its generated Makefile and runs, and the runtime's C backend compiles once into its cache."""
 
 from __future__ import annotations
 
@@ -16,11 +16,16 @@ import pytest
 from conftest import GENERATED
 
 import coopgen
-from coopgen.backends import c as cbackend
+from coopgen.backends import c_library
+from coopgen.contract import FUNCTIONS
+from coopgen.control import CONTROLLERS
 
 STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
-C_ROOT = GENERATED / "c"
 SYSTEMS = json.loads((GENERATED / "index.json").read_text())
+
+
+def _c_dir(system: str) -> Path:
+    return GENERATED / system / "c"
 
 
 def _prefix(system: str) -> str:
@@ -58,7 +63,7 @@ def _undefined(obj: Path) -> set[str]:
 @pytest.mark.parametrize("system", sorted(SYSTEMS))
 def test_system_source_compiles_strictly_and_needs_only_libm(system, tmp_path, libm_symbols) -> None:
     prefix = _prefix(system)
-    source = C_ROOT / system / f"{prefix}.c"
+    source = _c_dir(system) / f"{prefix}.c"
     obj = tmp_path / f"{prefix}.o"
     run = _run([_cc(), *STRICT, "-c", str(source), "-o", str(obj)])
     assert run.stderr == "", run.stderr
@@ -73,16 +78,17 @@ def test_system_source_compiles_strictly_and_needs_only_libm(system, tmp_path, l
 def test_header_declares_the_api_and_sizes() -> None:
     for system in SYSTEMS:
         prefix = _prefix(system)
-        text = (C_ROOT / system / f"{prefix}.h").read_text()
+        text = (_c_dir(system) / f"{prefix}.h").read_text()
         meta = json.loads((GENERATED / system / "model.json").read_text())
         P = prefix.upper()
         assert f"#define {P}_N_JOINTS {meta['n_joints']}\n" in text
         assert f"#define {P}_N_PARAMS {len(meta['param_names'])}\n" in text
         assert meta["source"] in text and meta["source_sha256"] in text and "Do not edit" in text
-        for fn in cbackend.FUNCTIONS.values():
-            assert re.search(rf"\bint {prefix}_{fn[0]}\(", text), fn[0]
-        for fn in ("adaptive_step", "robust_step"):
-            assert re.search(rf"\bint {prefix}_{fn}\(", text), fn
+        for spec in FUNCTIONS.values():
+            declared = re.search(rf"\bint {prefix}_{spec.c_name}\(", text) is not None
+            assert declared == spec.in_c, spec.c_name
+        for ctrl in CONTROLLERS.values():
+            assert re.search(rf"\bint {prefix}_{ctrl.step.c_name}\(", text), ctrl.step.c_name
 
 
 def test_sympy_form_computes_sin_and_cos_once_per_call() -> None:
@@ -93,7 +99,7 @@ def test_sympy_form_computes_sin_and_cos_once_per_call() -> None:
         meta = json.loads((GENERATED / system / "model.json").read_text())
         if meta["c"]["form"] != "sympy":
             continue
-        text = (C_ROOT / system / f"{prefix}.c").read_text()
+        text = (_c_dir(system) / f"{prefix}.c").read_text()
         bodies = re.split(r"\n(?=static |int )", text)
         for body in bodies:
             if body.startswith("static void kernel_"):
@@ -121,28 +127,29 @@ def _parse_example(stdout: str) -> dict[str, dict[str, list[float]]]:
     return out
 
 
-def test_makefile_builds_libraries_and_example_which_runs(tmp_path, libm_symbols) -> None:
-    before = sorted(p.relative_to(C_ROOT) for p in C_ROOT.rglob("*"))
+@pytest.mark.parametrize("system", sorted(SYSTEMS))
+def test_makefile_builds_the_library_and_example_which_runs(system, tmp_path, libm_symbols) -> None:
+    folder = _c_dir(system)
+    before = sorted(p.relative_to(folder) for p in folder.rglob("*"))
     build = tmp_path / "build"
-    _run(["make", "-s", "-C", str(C_ROOT), f"BUILD={build}", f"CFLAGS={' '.join(STRICT)}", f"CC={_cc()}"])
-    assert sorted(p.relative_to(C_ROOT) for p in C_ROOT.rglob("*")) == before, "make wrote into generated/c"
-    for system in SYSTEMS:
-        lib = build / f"lib{_prefix(system)}.a"
-        assert lib.is_file()
-        assert _undefined(lib) <= libm_symbols
+    _run(["make", "-s", "-C", str(folder), f"BUILD={build}", f"CFLAGS={' '.join(STRICT)}", f"CC={_cc()}"])
+    assert sorted(p.relative_to(folder) for p in folder.rglob("*")) == before, f"make wrote into {folder}"
+    lib = build / f"lib{_prefix(system)}.a"
+    assert lib.is_file()
+    assert _undefined(lib) <= libm_symbols
     run = subprocess.run([str(build / "example")], capture_output=True, text=True)
     assert run.returncode == 0, run.stdout + run.stderr
     printed = _parse_example(run.stdout)
-    assert sorted(printed) == sorted(SYSTEMS)
-    for system, values in printed.items():
-        model = coopgen.load_model(system)
-        q = np.array(values["q"])
-        H = np.array(values["H"]).reshape(model.n, model.n)
-        ref = model.H(q)
-        assert np.max(np.abs(H - ref)) <= 1e-12 * np.max(np.abs(ref)), system
-        tau = model.inverse_dynamics(q, 0.1 * np.arange(1, model.n + 1), 0.5 - 0.25 * np.arange(model.n))
-        assert np.allclose(values["tau"], tau, rtol=1e-12, atol=0), system
-        assert values["nan_code"] == [-1.0]
+    assert sorted(printed) == [system]
+    values = printed[system]
+    model = coopgen.load_model(system)
+    q = np.array(values["q"])
+    H = np.array(values["H"]).reshape(model.n, model.n)
+    ref = model.H(q)
+    assert np.max(np.abs(H - ref)) <= 1e-12 * np.max(np.abs(ref)), system
+    tau = model.inverse_dynamics(q, 0.1 * np.arange(1, model.n + 1), 0.5 - 0.25 * np.arange(model.n))
+    assert np.allclose(values["tau"], tau, rtol=1e-12, atol=0), system
+    assert values["nan_code"] == [-1.0]
 
 
 def test_backend_builds_once_into_its_cache(tmp_path, monkeypatch) -> None:
@@ -163,7 +170,7 @@ def test_backend_without_a_compiler_says_so(tmp_path, monkeypatch) -> None:
     monkeypatch.setenv("COOPGEN_CACHE", str(tmp_path / "empty-cache"))
     monkeypatch.setenv("CC", "no-such-c-compiler")
     with pytest.raises(
-        cbackend.CompilerError, match=r"needs a C compiler: 'no-such-c-compiler' is not on the PATH"
+        c_library.CompilerError, match=r"needs a C compiler: 'no-such-c-compiler' is not on the PATH"
     ):
         coopgen.load_model("paper-arm", backend="c")
     assert not (tmp_path / "empty-cache").exists() or not any((tmp_path / "empty-cache").rglob("*.so"))
@@ -181,17 +188,23 @@ def test_backend_calls_from_threads_do_not_interfere() -> None:
     assert all(np.array_equal(a, b) for a, b in zip(serial, threaded))
 
 
-def test_readme_snippet_builds_and_prints_the_regressor(tmp_path) -> None:
-    """The C of generated/c/README.md, compiled against the paper arm's source, prints the entry
-    of Y that the CasADi backend computes."""
-    text = (C_ROOT / "README.md").read_text()
+@pytest.mark.parametrize("system", sorted(SYSTEMS))
+def test_readme_snippet_builds_and_prints_the_regressor(system, tmp_path) -> None:
+    """The C of each system's c/README.md, compiled against its source, prints the first row of Y
+    that the CasADi backend computes."""
+    folder = _c_dir(system)
+    text = (folder / "README.md").read_text()
     snippet = text.split("```c\n", 1)[1].split("```", 1)[0]
     app = tmp_path / "app.c"
     app.write_text(snippet)
     exe = tmp_path / "app"
-    source = C_ROOT / "paper-arm" / "paper_arm.c"
-    _run([_cc(), *STRICT, "-I", str(source.parent), str(app), str(source), "-o", str(exe), "-lm"])
-    printed = float(_run([str(exe)]).stdout.split("=")[1])
-    q, qd = [0.3, 0.5, -0.7], [0.1, -0.2, 0.3]
-    expected = coopgen.load_model("paper-arm").Y(q, qd, qd, [0, 0, 0])[1, 5]
-    assert abs(printed - expected) <= 1e-5 * abs(expected)  # printed with %g: 6 digits
+    source = folder / f"{_prefix(system)}.c"
+    _run([_cc(), *STRICT, "-I", str(folder), str(app), str(source), "-o", str(exe), "-lm"])
+    printed = np.array([float(x) for x in _run([str(exe)]).stdout.split()])
+    model = coopgen.load_model(system)
+    q = np.array([float(x) for x in snippet.split("q[", 1)[1].split("{", 1)[1].split("}", 1)[0].split(",")])
+    qd, a = np.zeros(model.n), np.zeros(model.n)
+    qd[0], a[0] = 0.5, 1.0
+    expected = model.Y(q, qd, qd, a)[0]
+    assert np.any(expected != 0)
+    assert np.allclose(printed, expected, rtol=1e-15, atol=1e-15 * np.abs(expected).max())

@@ -1,5 +1,6 @@
-"""The generated C controller steps (<p>_adaptive_step, <p>_robust_step) equal the Python forms
-in coopgen.controllers, at random states, gains and parameters, on both sides of every branch:
+"""The generated C controller steps (<p>_adaptive_step, <p>_robust_step, <p>_computed_torque_step)
+equal the Python forms
+in coopgen.control, at random states, gains and parameters, on both sides of every branch:
 projection active or not, inside and outside the robust law's boundary layer, per parameter
 (Eq. 30) and with the norm bound (Eq. 27)."""
 
@@ -12,7 +13,7 @@ import pytest
 from conftest import GENERATED
 
 import coopgen
-from coopgen import controllers
+from coopgen import control as controllers
 
 SYSTEMS = sorted(json.loads((GENERATED / "index.json").read_text()))
 STATES = 1500
@@ -25,9 +26,8 @@ def _close(x: np.ndarray, ref: np.ndarray) -> float:
 
 def _state(model: coopgen.Model, rng: np.random.Generator) -> dict[str, np.ndarray]:
     n = model.n
-    arms = model.meta.get("cooperative", {}).get("arms", [])
-    base = np.asarray(arms[0]["q_nominal"]) if arms else np.zeros(n)
-    spread = 0.1 if arms else np.pi
+    base = model.q_nominal
+    spread = 0.1 if model.is_cooperative else np.pi
     q = base + rng.uniform(-spread, spread, n)
     return {
         "q": q,
@@ -58,14 +58,14 @@ def test_adaptive_step_equals_python(models) -> None:
         if i % 2:
             # corners around pi_hat, some entries exactly on a bound: projection acts there when
             # the rate points outwards
-            lo, hi = pi_hat * 0.9, pi_hat * 1.1
+            lo, hi = pi_hat - 0.1 * np.abs(pi_hat), pi_hat + 0.1 * np.abs(pi_hat)
             on = rng.integers(0, 3, py.n_params)
             lo[on == 1] = pi_hat[on == 1]
             hi[on == 2] = pi_hat[on == 2]
             box = {"pi_lo": lo, "pi_hi": hi}
         args = (s["q"], s["qd"], s["q_des"], s["qd_des"], s["qdd_des"], pi_hat, s["lam"], s["kd"], kpi)
         tau_py, rate_py = controllers.adaptive_step(py, *args, **box)
-        tau_c, rate_c = c.backend.adaptive_step(*args, **box)
+        tau_c, rate_c = c.backend.call_all("adaptive_step", *args, box.get("pi_lo"), box.get("pi_hi"))
         assert _close(tau_c, tau_py) <= TOL, (i, tau_c, tau_py)
         assert _close(rate_c, rate_py) <= TOL, (i, rate_c, rate_py)
         if box:
@@ -89,7 +89,7 @@ def test_robust_step_equals_python(models, norm_bound) -> None:
         eps = 10 ** rng.uniform(-3, 4 if norm_bound else 2, py.n_params)
         args = (s["q"], s["qd"], s["q_des"], s["qd_des"], s["qdd_des"], pi0, rho, eps, s["lam"], s["kd"])
         tau_py, u_py = controllers.robust_step(py, *args, norm_bound=norm_bound)
-        tau_c, u_c = c.backend.robust_step(*args, norm_bound=norm_bound)
+        tau_c, u_c = c.backend.call_all("robust_step", *args, norm_bound)
         assert _close(tau_c, tau_py) <= TOL, (i, tau_c, tau_py)
         assert _close(u_c, u_py) <= TOL, (i, u_c, u_py)
         _, _, v0, a0, sigma = controllers.tracking_errors(
@@ -100,3 +100,21 @@ def test_robust_step_equals_python(models, norm_bound) -> None:
         outside += int(np.sum(big))
         inside += int(np.sum(~big))
     assert inside > 50 and outside > 50, (inside, outside)
+
+
+def test_computed_torque_step_equals_python_and_is_the_fixed_parameter_law(models) -> None:
+    py, c = models
+    rng = np.random.default_rng(13)
+    nominal = py.param_sets["nominal"]
+    for i in range(STATES):
+        s = _state(py, rng)
+        pi0 = nominal * rng.uniform(0.5, 1.5, py.n_params)
+        ctrl = controllers.ComputedTorqueController(s["lam"], s["kd"], pi0)
+        ref = (s["q"], s["qd"], s["q_des"], s["qd_des"], s["qdd_des"])
+        (tau_py,) = py.controller_step(ctrl, *ref)
+        (tau_c,) = c.controller_step(ctrl, *ref)
+        assert _close(tau_c, tau_py) <= TOL, (i, tau_c, tau_py)
+        if i % 100 == 0:  # the law itself, from H, C, G rather than the regressor
+            _, _, v0, a0, sigma = controllers.tracking_errors(*ref, s["lam"])
+            direct = py.H(s["q"], pi0) @ a0 + py.C(s["q"], s["qd"], pi0) @ v0 + py.G(s["q"], pi0)
+            assert _close(tau_py, direct + s["kd"] * sigma) <= 1e-11

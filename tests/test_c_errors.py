@@ -13,7 +13,7 @@ import pytest
 from conftest import GENERATED
 
 import coopgen
-from coopgen.backends.c import FUNCTIONS
+from coopgen.backends.c import c_functions
 
 SYSTEMS = sorted(json.loads((GENERATED / "index.json").read_text()))
 SENTINEL = 123.456
@@ -32,6 +32,7 @@ class Api:
         self.prefix = self.model.backend.prefix
         n, p = self.model.n, self.model.n_params
         self.size = {"n": n, "p": p, "nn": n * n, "np": n * p, "3": 3, "3n": 3 * n}
+        self.sizes = self.model.sizes
 
     def call(self, name: str, *args) -> int:
         f = getattr(self.lib, f"{self.prefix}_{name}")
@@ -42,20 +43,22 @@ class Api:
         ]
         return f(*cargs)
 
-    def valid(self, spec: list[tuple[str, str]], rng: np.random.Generator) -> list[np.ndarray]:
+    def length(self, size: str | int) -> int:
+        return size if isinstance(size, int) else self.size[size]
+
+    def valid(self, spec: list[tuple[str, str | int]], rng: np.random.Generator) -> list[np.ndarray]:
         out = []
         for name, size in spec:
             if name in ("kpi", "rho", "eps", "pi_hi"):
-                out.append(rng.uniform(0.5, 2.0, self.size[size]))
+                out.append(rng.uniform(0.5, 2.0, self.length(size)))
             elif name == "pi_lo":
-                out.append(rng.uniform(-2.0, -0.5, self.size[size]))
+                out.append(rng.uniform(-2.0, -0.5, self.length(size)))
             elif name in ("pi", "pi_hat", "pi0"):
                 out.append(self.model.param_sets["nominal"] * rng.uniform(0.8, 1.2))
             elif name == "q" and self.model.kind == "cooperative":
-                arms = self.model.meta["cooperative"]["arms"]
-                out.append(np.asarray(arms[0]["q_nominal"], dtype=float))
+                out.append(self.model.q_nominal.copy())
             else:
-                out.append(rng.uniform(-1, 1, self.size[size]))
+                out.append(rng.uniform(-1, 1, self.length(size)))
         return out
 
 
@@ -64,12 +67,17 @@ def api(request) -> Api:
     return Api(request.param)
 
 
-def _entries() -> list[tuple[str, list[tuple[str, str]], list[tuple[str, str]], list]]:
-    """(C name, inputs, outputs, extra scalar arguments after the inputs)."""
-    out = [(suffix, ins, outs, []) for suffix, ins, outs in FUNCTIONS.values()]
-    out.append(("adaptive_step", ADAPTIVE, [("tau", "n"), ("pi_hat_dot", "p")], []))
-    for norm_bound in (0, 1):
-        out.append(("robust_step", ROBUST, [("tau", "n"), ("u", "p")], [ctypes.c_int(norm_bound)]))
+def _entries(api: Api) -> list[tuple[str, list[tuple[str, int]], list[tuple[str, int]], list]]:
+    """(C name, inputs, outputs, extra scalar arguments after the inputs), from the contract and
+    the controllers' steps; flags (the robust law's norm_bound) both ways."""
+    out = []
+    for spec, table in c_functions(api.model.info).values():
+        args = spec.args(table)
+        ins = [(a.name, int(np.prod(a.size(api.sizes)))) for a in args if a.name in spec.inputs and not a.flag]
+        outs = [(a.name, int(np.prod(a.size(api.sizes)))) for a in args if a.name in spec.outputs]
+        flags = [a for a in args if a.flag]
+        for value in (0, 1) if flags else (None,):
+            out.append((spec.c_name, ins, outs, [] if value is None else [ctypes.c_int(value)]))
     return out
 
 
@@ -77,22 +85,22 @@ def _entries() -> list[tuple[str, list[tuple[str, str]], list[tuple[str, str]], 
 def test_non_finite_input_returns_its_position_and_writes_nothing(api, value) -> None:
     rng = np.random.default_rng(7)
     checked = 0
-    for name, ins, outs, extra in _entries():
-        outputs = [np.full(api.size[s], SENTINEL) for _, s in outs]
+    for name, ins, outs, extra in _entries(api):
+        outputs = [np.full(api.length(s), SENTINEL) for _, s in outs]
         good = api.valid(ins, rng)
         assert api.call(name, *good, *extra, *outputs) == 0, name
         assert all(not np.any(o == SENTINEL) for o in outputs), f"{name} wrote no result"
         for k, (arg, _) in enumerate(ins):
             args = [a.copy() for a in good]
             args[k][rng.integers(len(args[k]))] = value
-            outputs = [np.full(api.size[s], SENTINEL) for _, s in outs]
+            outputs = [np.full(api.length(s), SENTINEL) for _, s in outs]
             code = api.call(name, *args, *extra, *outputs)
             assert code == -(k + 1), f"{name}: {value} in {arg} (argument {k + 1}) returned {code}"
             assert all(np.all(o == SENTINEL) for o in outputs), (
                 f"{name}: wrote output despite {value} in {arg}"
             )
             checked += 1
-    assert checked == sum(len(ins) for _, ins, _, _ in _entries())
+    assert checked == sum(len(ins) for _, ins, _, _ in _entries(api))
 
 
 def test_singular_mass_matrix_and_invalid_gains_are_refused(api) -> None:

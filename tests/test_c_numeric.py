@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 
-import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
@@ -57,12 +56,11 @@ def _relative(x: np.ndarray, ref: np.ndarray) -> float:
 
 def _states(model: coopgen.Model, rng: np.random.Generator) -> dict[str, np.ndarray]:
     n, N = model.n, STATES
-    arms = model.meta.get("cooperative", {}).get("arms", [])
-    if (model.folder / "constraint_residual.casadi").exists():
+    if model.backend.has("constraint_residual"):
         # an arm that follows by inverse kinematics exists only near the nominal pose: keep the
         # states where its contact closes
-        residual = ca.Function.load(str(model.folder / "constraint_residual.casadi"))
-        q = np.asarray(arms[0]["q_nominal"]) + rng.uniform(-0.3, 0.3, (3 * N, n))
+        residual = model.backend.casadi_function("constraint_residual")
+        q = model.q_nominal + rng.uniform(-0.3, 0.3, (3 * N, n))
         r = np.asarray(residual.map(3 * N)(q.T)).reshape(-1, 3 * N)
         q = q[np.max(np.abs(r), axis=0) < 1e-10][:N]
         assert len(q) == N
@@ -139,11 +137,13 @@ def test_c_casadi_sympy_agree(system, derived, evaluate_many) -> None:
         ref = evaluate_many(cas, fn, *args)
         call = cee.backend.call
         got = np.stack([call(fn, *[a[i] for a in args]) for i in range(STATES)])
-        assert got.shape == ref.shape, (fn, got.shape, ref.shape)
+        # the backend returns the contract's shapes (vectors as (k,)), CasADi's map columns
+        assert got.size == ref.size and got.shape[:2] == ref.shape[:2], (fn, got.shape, ref.shape)
+        got = got.reshape(ref.shape)
         worst[fn] = {"c-casadi": _relative(got, ref)}
         if fn == "forward_dynamics":
             # Two solutions of H qdd = tau - h agree to 1e-12 only if both solve it to round-off:
-            # check that each does (the C by LU, CasADi by its Cholesky factor).
+            # check that each does (both through the Cholesky factor of H).
             H = evaluate_many(cas, "H", states["q"], states["pi"])
             h = evaluate_many(
                 cas, "inverse_dynamics", states["q"], states["qd"], 0 * states["a"], states["pi"]

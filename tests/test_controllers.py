@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from coopgen import available_models, load_model
-from coopgen.controllers import (
+from coopgen.control import (
     CASADI,
     adaptive_law,
     adaptive_step,
@@ -132,7 +132,7 @@ def test_bad_inputs_name_the_argument(model):
 def test_casadi_composition_equals_numpy(model):
     """The simulator builds the laws into CasADi graphs; they must be the same functions."""
     n, p = model.n, model.n_params
-    Yf = model.backend.function("Y")
+    Yf = model.backend.casadi_function("Y")
     q, qd, qdes, qddes, qdddes = (ca.SX.sym(s, n) for s in ("q", "qd", "qdes", "qddes", "qdddes"))
     ph = ca.SX.sym("ph", p)
     lam, kd, kpi = rng.uniform(5, 50, n), rng.uniform(5, 30, n), rng.uniform(0.1, 8, p)

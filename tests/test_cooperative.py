@@ -3,6 +3,7 @@ model must have (both systems), the per-arm API, and the rejection of inconsiste
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 from pathlib import Path
 
@@ -64,7 +65,7 @@ def test_paper_object_inertia_columns_are_zero(paper_sym) -> None:
     for _ in range(50):
         Y = model.Y(*(rng.uniform(-3, 3, 3) for _ in range(4)))
         assert np.all(Y[:, cols] == 0.0)
-    assert model.meta["base_parameters"]["zero_columns"] == ["pi9", "pi10", "pi11"]
+    assert model.info.base_parameters.zero_columns == ["pi9", "pi10", "pi11"]
 
 
 def test_parameter_sets_are_the_papers_tables() -> None:
@@ -86,12 +87,12 @@ def test_parameter_sets_are_the_papers_tables() -> None:
 
 # --- both systems: Lagrangian properties at random states ----------------------------------------
 def _states(model: coopgen.Model, rng: np.random.Generator, count: int):
-    q0 = np.array(model.meta["cooperative"]["arms"][0]["q_nominal"])
+    q0 = np.array(model.info.cooperative.arms[0].q_nominal)
     spread = np.pi if model.name == "paper" else 0.2
     out = []
     while len(out) < count:
         q = q0 + rng.uniform(-spread, spread, 3)
-        if "constraint_residual" in model.meta["functions"]:
+        if "constraint_residual" in model.info.functions:
             if np.max(np.abs(model.backend.call("constraint_residual", q))) > 1e-12:
                 continue
         out.append((q, rng.uniform(-2, 2, 3), rng.uniform(-2, 2, 3), rng.uniform(-5, 5, 3)))
@@ -101,7 +102,7 @@ def _states(model: coopgen.Model, rng: np.random.Generator, count: int):
 @pytest.mark.parametrize("name", ["paper", "facing"])
 def test_X_symmetric_positive_definite_skew_and_regressor(name: str) -> None:
     model = coopgen.load_model(name)
-    H = model.backend.function("H")
+    H = model.backend.casadi_function("H")
     qs, qds, ps = ca.MX.sym("q", 3), ca.MX.sym("qd", 3), ca.MX.sym("pi", 12)
     # X' along q' by automatic differentiation of the generated X
     Xdot = ca.Function("Xdot", [qs, qds, ps], [ca.reshape(ca.jtimes(ca.vec(H(qs, ps)), qs, qds), 3, 3)])
@@ -129,7 +130,7 @@ def test_base_parameters_are_the_rank_of_the_regressor(name: str) -> None:
     model = coopgen.load_model(name)
     rng = np.random.default_rng(7)
     Y = np.vstack([model.Y(*s) for s in _states(model, rng, 40)])
-    base = model.meta["base_parameters"]
+    base = dataclasses.asdict(model.info.base_parameters)
     assert (
         np.linalg.matrix_rank(Y, tol=1e-9 * np.linalg.norm(Y, 2)) == base["rank"] == len(base["expressions"])
     )
@@ -139,8 +140,8 @@ def test_base_parameters_are_the_rank_of_the_regressor(name: str) -> None:
 
 def test_facing_object_inertia_enters() -> None:
     model = coopgen.load_model("facing")
-    assert model.meta["base_parameters"]["zero_columns"] == []
-    q = np.array(model.meta["cooperative"]["arms"][0]["q_nominal"])
+    assert model.info.base_parameters.zero_columns == []
+    q = np.array(model.info.cooperative.arms[0].q_nominal)
     pi = model.param_sets["nominal"].copy()
     X0 = model.H(q, pi)
     pi[8] *= 2  # Iz

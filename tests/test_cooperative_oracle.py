@@ -15,6 +15,7 @@ which must change nothing).
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from pathlib import Path
 
@@ -290,7 +291,7 @@ def system(request):
 
 def test_nominal_pose_and_follower_joints_agree(system) -> None:
     name, model, layout = system
-    arms = model.meta["cooperative"]["arms"]
+    arms = [dataclasses.asdict(a) for a in model.info.cooperative.arms]
     ch = layout.chain
     for i in range(2):
         assert np.allclose(arms[i]["q_nominal"], layout.q_nom[ch.arm_slice(i)], atol=1e-10)
@@ -335,7 +336,7 @@ def test_distribute_shares_equally_when_the_arms_move_alike() -> None:
 def test_distribute_is_the_minimum_norm_split_and_squeeze_adds_no_reduced_torque() -> None:
     for name in ("paper", "facing"):
         model = coopgen.load_model(name)
-        q0 = np.array(model.meta["cooperative"]["arms"][0]["q_nominal"])
+        q0 = np.array(model.info.cooperative.arms[0].q_nominal)
         rng = np.random.default_rng(4)
         for _ in range(20):
             q = q0 + rng.uniform(-0.3, 0.3, 3)

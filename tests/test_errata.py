@@ -14,10 +14,10 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import GENERATED
 from coopgen_derive.paper import printed as P
 
 import coopgen
-from coopgen.model import GENERATED
 
 ROOT = Path(__file__).resolve().parent.parent
 RNG_STATES = 6
@@ -280,7 +280,7 @@ def test_markdown_report_has_every_row(report) -> None:
 
 
 def test_runtime_serves_the_printed_regressor(model) -> None:
-    from coopgen.cooperative import printed_regressor
+    from coopgen.paper.printed import printed_regressor
 
     Y = printed_regressor(model)
     s = next(_states(31))

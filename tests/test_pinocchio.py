@@ -8,6 +8,8 @@ below holds it to that.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -93,7 +95,7 @@ def test_general_arm_base_parameters_match_pinocchios_regressor(pinocchio_arm):
             for x, xd, xdd in zip(q, qd, qdd)
         ]
     )
-    base = model.meta["base_parameters"]
+    base = dataclasses.asdict(model.info.base_parameters)
     assert (
         np.linalg.matrix_rank(Yp, tol=1e-9 * np.linalg.norm(Yp, 2))
         == base["rank"]

@@ -29,7 +29,7 @@ def _states(model, seed: int, count: int = STATES):
 def _hdot(model):
     """H'(q, q') = sum_k dH/dq_k q'_k, by the chain rule (CasADi's exact directional derivative of
     the generated H)."""
-    H = model.backend.function("H")
+    H = model.backend.casadi_function("H")
     q, qd = ca.SX.sym("q", model.n), ca.SX.sym("qd", model.n)
     pi = ca.SX.sym("pi", model.n_params)
     Hq = H(q, pi)
@@ -110,7 +110,7 @@ def _potential(name: str, pinocchio_arm):
 def _rk4_trajectory(model, x0: np.ndarray, dt: float, steps: int) -> np.ndarray:
     """Fixed-step RK4 on x = (q, q') with tau = 0, run inside CasADi (mapaccum) for speed."""
     n = model.n
-    fd = model.backend.function("forward_dynamics")
+    fd = model.backend.casadi_function("forward_dynamics")
     pi = ca.DM(model.param_sets["nominal"])
     x = ca.SX.sym("x", 2 * n)
 

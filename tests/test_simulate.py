@@ -20,12 +20,12 @@ import numpy as np
 import pytest
 
 from coopgen import available_models, load_model
-from coopgen import simulate as sim
 from coopgen.cli import main
-from coopgen.controllers import robust_ultimate_bound
-from coopgen.reproduce import GAINS, paper_controller, printed_bias, run_cases, summarise
-from coopgen.simulate import Disturbances, SimulationDiverged, reference_times, simulate
-from coopgen.trajectories import joint_reference, paper_path
+from coopgen.control import robust_ultimate_bound
+from coopgen.paper.reproduce import printed_bias, run_cases, summarise
+from coopgen.paper.scenario import CONTROLLERS, GAINS, paper_controller, paper_path
+from coopgen.sim import Disturbances, SimulationDiverged, casadi_engine, reference_times, simulate
+from coopgen.tasks import joint_reference
 
 SYSTEM = "paper" if "paper" in available_models() else "paper-arm"
 DT = 1e-4
@@ -65,6 +65,7 @@ def _integral(y, dt):
         ("adaptive", lambda m: paper_controller(m, "adaptive", "semicircle", projection=False), {}),
         ("robust Eq. 30", lambda m: paper_controller(m, "robust", "line"), {}),
         ("robust Eq. 27", lambda m: paper_controller(m, "robust", "line", norm_bound=True), {}),
+        ("computed torque", lambda m: paper_controller(m, "computed_torque", "line"), {}),
         (
             "sampled + friction + disturbance",
             lambda m: paper_controller(m, "adaptive", "line"),
@@ -80,15 +81,13 @@ def _integral(y, dt):
 def test_composed_step_equals_plain_python_loop(model, monkeypatch, label, make, kwargs):
     ctrl = make(model)
     path = paper_path("semicircle")
-    monkeypatch.setattr(sim, "CHUNK", 7)  # several chunks, the last one padded
+    monkeypatch.setattr(casadi_engine, "CHUNK", 7)  # several chunks, the last one padded
     fast = simulate(model, path, ctrl, duration=0.05, dt=1e-3, **kwargs)
     slow = simulate(model, path, ctrl, duration=0.05, dt=1e-3, engine="python", **kwargs)
     assert len(fast.t) == len(slow.t) == 51
-    for name in ("q", "qd", "tau", "V", "pi_hat", "w", "u"):
+    assert fast.signals.keys() == slow.signals.keys()
+    for name in ("q", "qd", "tau", "V", *fast.signals):
         a, b = getattr(fast, name), getattr(slow, name)
-        if a is None:
-            assert b is None
-            continue
         assert np.allclose(a, b, rtol=1e-11, atol=1e-12), (label, name, np.abs(a - b).max())
     assert np.abs(fast.e).max() > 1e-6  # the loop is doing something
 
@@ -193,7 +192,7 @@ def test_halving_dt_changes_no_reported_figure_in_its_third_digit(model, cases):
                 for j, (a, b) in enumerate(zip(np.atleast_1d(values), np.atleast_1d(fine[path][kind][key]))):
                     assert _same_third_digit(a, b), (path, kind, key, j, a, b)
                     checked += 1
-    assert checked == 2 * 2 * (4 * 3 + 1)
+    assert checked == 2 * len(CONTROLLERS) * (4 * 3 + 1)
 
 
 # --- the printed appendix regressor ----------------------------------------------------------
@@ -303,8 +302,8 @@ def test_payload_adds_its_weight_to_the_static_torque(model, line_ref):
 def test_everything_but_the_figures_runs_without_matplotlib():
     code = (
         "import sys; sys.modules['matplotlib'] = None\n"
-        "import coopgen.simulate, coopgen.trajectories, coopgen.controllers\n"
-        "import coopgen.reproduce, coopgen.commands, coopgen.cli\n"
+        "import coopgen.sim, coopgen.tasks, coopgen.control\n"
+        "import coopgen.paper.reproduce, coopgen.cli\n"
         "from coopgen import plots\n"
         "try:\n"
         "    plots.error_figure({}, 0, 't', 'x.png')\n"
@@ -320,7 +319,7 @@ def test_per_arm_torques_are_the_models_split(model, cases):
     if not getattr(model, "is_cooperative", False):
         assert log.tau_arms is None
         return
-    assert log.tau_arms.shape == (len(log.t), sum(a["n_joints"] for a in model.meta["cooperative"]["arms"]))
+    assert log.tau_arms.shape == (len(log.t), sum(model.info.arm_sizes))
     for k in range(0, len(log.t), 3001):
         assert np.allclose(log.tau_arms[k], np.concatenate(model.distribute(log.q[k], log.qd[k], log.tau[k])))
     if model.name == "paper":  # both arms move alike: equal sharing
@@ -329,7 +328,7 @@ def test_per_arm_torques_are_the_models_split(model, cases):
 
 def test_reproduce_writes_figures_json_and_markdown(tmp_path, model):
     """End to end at a coarse dt = 5e-4 (this checks the outputs, not the figures' accuracy)."""
-    from coopgen.reproduce import reproduce
+    from coopgen.paper.reproduce import reproduce
 
     results = reproduce(tmp_path, system=model.name, dt=5e-4, progress=False)
     written = json.loads((tmp_path / "results.json").read_text())
@@ -350,14 +349,14 @@ def test_reproduce_writes_figures_json_and_markdown(tmp_path, model):
         row = next(line for line in md.splitlines() if line.startswith(f"| {path}: adaptive tracks better"))
         assert row.split(" | ")[1] == ("yes" if holds else "**no**")
     assert ("printed appendix regressor" in md) and (written["printed_regressor"] is not None) == (
-        (model.folder / "printed_Y.casadi").exists()
+        model.backend.has("printed_Y")
     )
 
 
 def test_progress_bar_appears_only_on_long_runs():
     import io
 
-    from coopgen.simulate import ProgressBar
+    from coopgen.sim import ProgressBar
 
     quiet = io.StringIO()
     bar = ProgressBar("short", after=60.0, stream=quiet)

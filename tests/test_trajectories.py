@@ -7,16 +7,14 @@ import numpy as np
 import pytest
 
 from coopgen import load_model
-from coopgen.trajectories import (
-    PAPER_P1,
-    PAPER_P2,
+from coopgen.paper.scenario import PAPER_P1, PAPER_P2, paper_path
+from coopgen.tasks import (
     LinePath,
     QuinticTimeLaw,
     SemicirclePath,
     TrajectoryError,
     WaypointPath,
     joint_reference,
-    paper_path,
 )
 
 P1, P2 = np.array(PAPER_P1), np.array(PAPER_P2)

@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from coopgen.ik import Branch, PointKinematics, solve_ik
+
 from ..describe.cooperative import CooperativeDescription, load_cooperative
 from ..describe.fields import DescriptionError
 from .base_parameters import base_parameters, regressor_samples
@@ -43,7 +45,7 @@ from .kinematics import chain_kinematics, joint_symbols
 from .regressor import LinearModel, monomials, rate_symbols, regressor
 from .system import DerivedSystem, derive_arm
 
-SINGULAR_TOL = 1e-6  # smallest / largest singular value of a tool Jacobian at the nominal pose
+SINGULAR_RATIO = 1e-6  # smallest / largest singular value of a tool Jacobian at the nominal pose
 OBJECT_PARAMS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
 
@@ -57,21 +59,18 @@ class RawPart:
     G: sp.Matrix
 
 
-class _IKModel:
-    """What coopgen.kinematics.inverse_kinematics needs, from the arm's sympy kinematics."""
-
-    def __init__(self, sys_: DerivedSystem):
-        self.name = sys_.name
-        self.n = sys_.n
-        self.meta = {"ik_branch": sys_.extra.get("ik_branch")}
-        self._p = sp.lambdify([sys_.q], sys_.tool_position, "numpy")
-        self._J = sp.lambdify([sys_.q], sys_.tool_jacobian, "numpy")
-
-    def tool_position(self, q: np.ndarray) -> np.ndarray:
-        return np.asarray(self._p(q), dtype=float).reshape(3)
-
-    def tool_jacobian(self, q: np.ndarray) -> np.ndarray:
-        return np.asarray(self._J(q), dtype=float)
+def point_kinematics(sys_: DerivedSystem) -> PointKinematics:
+    """The arm's tool point and Jacobian as numeric callables, for the shared inverse kinematics."""
+    position = sp.lambdify([sys_.q], sys_.tool_position, "numpy")
+    jacobian = sp.lambdify([sys_.q], sys_.tool_jacobian, "numpy")
+    branch = sys_.extra.get("ik_branch")
+    return PointKinematics(
+        n=sys_.n,
+        position=lambda q: np.asarray(position(q), dtype=float).reshape(3),
+        jacobian=lambda q: np.asarray(jacobian(q), dtype=float),
+        name=repr(sys_.name),
+        branch=Branch(branch["joint"], branch["sign"]) if branch else None,
+    )
 
 
 def _arm_system(desc: CooperativeDescription, i: int, derived: dict[str, DerivedSystem]) -> DerivedSystem:
@@ -86,16 +85,14 @@ def _arm_system(desc: CooperativeDescription, i: int, derived: dict[str, Derived
 def _nominal_joints(desc: CooperativeDescription, systems: list[DerivedSystem]) -> list[np.ndarray]:
     """Each arm's joints at the nominal object pose: its tool point on its grasp point, on the
     arm's preferred inverse-kinematics branch. Unreachable contacts and singular poses are errors."""
-    from coopgen.kinematics import inverse_kinematics
-
     obj = desc.obj
     out = []
     for i, (arm, grasp, sys_) in enumerate(zip(desc.arms, desc.grasps, systems)):
         world = obj.origin + obj.R * grasp.at
         local = np.array((arm.R.T * (world - arm.origin)).evalf(), dtype=float).reshape(3)
-        ik = _IKModel(sys_)
+        ik = point_kinematics(sys_)
         try:
-            q = inverse_kinematics(ik, local)  # type: ignore[arg-type]
+            q = solve_ik(ik, local)
         except ValueError as exc:
             raise desc.fail(
                 f"grasps[{i}].at",
@@ -103,8 +100,8 @@ def _nominal_joints(desc: CooperativeDescription, systems: list[DerivedSystem]) 
                 f"arm {arm.name!r} cannot reach this contact at the nominal pose (object.nominal): "
                 f"the point {np.round(local, 6).tolist()} in its base frame; {exc}",
             ) from None
-        s = np.linalg.svd(ik.tool_jacobian(q), compute_uv=False)
-        if s[-1] < SINGULAR_TOL * max(s[0], 1e-300):
+        s = np.linalg.svd(ik.jacobian(q), compute_uv=False)
+        if s[-1] < SINGULAR_RATIO * max(s[0], 1e-300):
             raise desc.fail(
                 "object.nominal",
                 [float(x) for x in obj.origin],
@@ -415,6 +412,7 @@ def _metadata(desc, systems, q_nom, followers, grasp_points, q) -> dict[str, Any
                 "nominal_origin": [float(x) for x in obj.origin],
             },
             "sharing": "equal" if all(f.identity for f in followers) else "minimum-norm",
+            "object_mass_parameter": _object_mass_parameter(desc),
             "squeeze": "along the contact line from the first arm's grasp point to the second's; "
             "positive compresses the object"
             if len(desc.arms) == 2
@@ -431,3 +429,11 @@ def _metadata(desc, systems, q_nom, followers, grasp_points, q) -> dict[str, Any
     if branch is not None:
         meta["ik_branch"] = branch
     return meta
+
+
+def _object_mass_parameter(desc: CooperativeDescription) -> str | None:
+    """The parameter whose polynomial is the object's mass (a payload adds to it), if one is."""
+    for name, expr in zip(desc.parameterization.names, desc.parameterization.expressions or []):
+        if sp.expand(expr - desc.obj.mass) == 0:
+            return name
+    return None

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from ..emit.casadi.printer import spd_solve, to_casadi
+from ..emit.casadi.printer import contract_function, spd_solve, to_casadi
 
 if TYPE_CHECKING:
     from ..describe.cooperative import CooperativeDescription
@@ -149,16 +149,11 @@ def build_functions(
             residuals.append(part["residual"])
             parts.append(part)
 
-    out = {
-        "arm_configurations": ca.Function(
-            "arm_configurations", [Q], [ca.vertcat(*configs)], ["q"], ["q_arms"]
-        ),
-        "constraint_map": ca.Function("constraint_map", [Q], [ca.vertcat(*maps)], ["q"], ["W"]),
-    }
+    values: dict[str, ca.SX] = {"q": Q, "q_arms": ca.vertcat(*configs), "W": ca.vertcat(*maps)}
+    out = {name: contract_function(name, values) for name in ("arm_configurations", "constraint_map")}
     if residuals:
-        out["constraint_residual"] = ca.Function(
-            "constraint_residual", [Q], [ca.vertcat(*residuals)], ["q"], ["residual"]
-        )
+        values["residual"] = ca.vertcat(*residuals)
+        out["constraint_residual"] = contract_function("constraint_residual", values)
     if len(desc.arms) == 2:
         # Internal force along the contact line: +u on the object from the first arm, -u from the
         # second. A rigid body's two points move equally along the line joining them, so these
@@ -170,40 +165,20 @@ def build_functions(
             R_1i = np.array((desc.arms[0].R.T * arm.R).evalf(), dtype=float)
             sign = 1.0 if i == 0 else -1.0
             torques.append(J.T @ (ca.DM(R_1i.T) @ (sign * u)))
-        out["squeeze_torques"] = ca.Function(
-            "squeeze_torques", [Q], [ca.vertcat(*torques)], ["q"], ["tau_arms"]
-        )
+        values["tau_arms"] = ca.vertcat(*torques)
+        out["squeeze_torques"] = contract_function("squeeze_torques", values)
     if symbolic is None:
         return out
 
     X, C, G, Y = sx[k], sx[k + 1], sx[k + 2], sx[k + 3]
     for part in parts:
         X, C, G, Y = X + part["X"], C + part["C"], G + part["G"], Y + part["Y"]
-    qdd = ca.SX.sym("qdd", n)
-    tau = ca.SX.sym("tau", n)
-    out.update(
-        {
-            "H": ca.Function("H", [Q, PI], [X], ["q", "pi"], ["H"]),
-            "C": ca.Function("C", [Q, QD, PI], [C], ["q", "qd", "pi"], ["C"]),
-            "G": ca.Function("G", [Q, PI], [G], ["q", "pi"], ["G"]),
-            "Y": ca.Function("Y", [Q, QD, V, A], [Y], ["q", "qd", "v", "a"], ["Y"]),
-            "inverse_dynamics": ca.Function(
-                "inverse_dynamics",
-                [Q, QD, qdd, PI],
-                [X @ qdd + C @ QD + G],
-                ["q", "qd", "qdd", "pi"],
-                ["tau"],
-            ),
-            "forward_dynamics": ca.Function(
-                "forward_dynamics",
-                [Q, QD, tau, PI],
-                [spd_solve(X, tau - C @ QD - G)],
-                ["q", "qd", "tau", "pi"],
-                ["qdd"],
-            ),
-            "tool_position": ca.Function("tool_position", [Q], [tool], ["q"], ["p"]),
-            "tool_jacobian": ca.Function("tool_jacobian", [Q], [J1], ["q"], ["J"]),
-            "tool_jdot_qd": ca.Function("tool_jdot_qd", [Q, QD], [jdq], ["q", "qd"], ["Jdot_qd"]),
-        }
+    qdd, tau = ca.SX.sym("qdd", n), ca.SX.sym("tau", n)
+    values.update(qd=QD, v=V, a=A, pi=PI, qdd=qdd, tau=tau, H=X, C=C, G=G, Y=Y, p=tool, J=J1, jdot_qd=jdq)
+    for name in ("H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd"):
+        out[name] = contract_function(name, values)
+    out["inverse_dynamics"] = contract_function("inverse_dynamics", {**values, "tau": X @ qdd + C @ QD + G})
+    out["forward_dynamics"] = contract_function(
+        "forward_dynamics", {**values, "qdd": spd_solve(X, tau - C @ QD - G)}
     )
     return out

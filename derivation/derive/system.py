@@ -11,6 +11,8 @@ from typing import Any
 
 import sympy as sp
 
+from coopgen.schema import FORMAT as SCHEMA_FORMAT
+
 from ..describe.arm import ArmDescription
 from .base_parameters import BaseParameters, base_parameters, regressor_samples
 from .dynamics import christoffel_matrix, standard_dynamics
@@ -53,6 +55,7 @@ class DerivedSystem:
     def metadata(self) -> dict[str, Any]:
         names = self.param_names
         return {
+            "format": SCHEMA_FORMAT,
             "name": self.name,
             "kind": self.kind,
             "source": self.source,

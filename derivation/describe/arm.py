@@ -184,4 +184,3 @@ def read_link(r: FieldReader, i: int, raw: Any) -> Link:
         com=com,
         inertia=inertia,
     )
-

@@ -162,4 +162,3 @@ def read_param_sets(r: FieldReader, raw: Any, n_params: int) -> dict[str, list[f
             raise r.fail(where, vec, f"has {len(vec)} entries, the parameter vector has {n_params}")
         sets[key] = [float(x) for x in vec]
     return sets
-

@@ -46,8 +46,10 @@ desc = load_arm(SOURCE)
 arm = derive_arm(desc, SOURCE)
 q, qd, v, a = arm.q, arm.qd, arm.v, arm.a
 g = arm.gravity
-print(f"{desc.title}: {desc.n} joints, {len(arm.pi)} parameters, derived in "
-      f"{time.perf_counter() - t_start:.1f} s")
+print(
+    f"{desc.title}: {desc.n} joints, {len(arm.pi)} parameters, derived in "
+    f"{time.perf_counter() - t_start:.1f} s"
+)
 
 # %% [markdown]
 # ## The description

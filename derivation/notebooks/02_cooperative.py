@@ -60,6 +60,7 @@ print(f"derived {arm.name} and {paper.name} in {time.perf_counter() - t_start:.1
 # chain must have exactly as many degrees of freedom as the arm whose joints we keep, 3. Counting
 # (Grübler; the derivation's own `mobility`) for the readings of "no relative motion":
 
+
 # %%
 def variant(path: Path, grasp_types: list[str], motion: str) -> dict:
     with path.open("rb") as fh:
@@ -83,8 +84,15 @@ for label, kinds, motion in cases:
     grasps = [dataclasses.replace(g, kind=kind) for g, kind in zip(base_desc.grasps, kinds)]
     obj = dataclasses.replace(base_desc.obj, motion=motion)
     dof = mobility(base_desc.arms, obj, grasps)
-    rows.append([label, sum(ar.n for ar in base_desc.arms), MOTIONS[motion],
-                 " + ".join(str(GRASP_KINDS[k]) for k in kinds), dof])
+    rows.append(
+        [
+            label,
+            sum(ar.n for ar in base_desc.arms),
+            MOTIONS[motion],
+            " + ".join(str(GRASP_KINDS[k]) for k in kinds),
+            dof,
+        ]
+    )
 table(["grasps", "arm joints", "object coordinates", "constraints", "degrees of freedom"], rows)
 
 # %% [markdown]
@@ -118,12 +126,22 @@ for label, kinds, motion in cases[:2]:
 models = {name: coopgen.load_model(name) for name in ("paper", "facing")}
 rows = []
 for name, model in models.items():
-    meta = model.meta["cooperative"]
+    meta = dataclasses.asdict(model.info.cooperative)
     for ar in meta["arms"]:
-        rows.append([name, ar["name"], ar["base_origin"], f"{np.degrees(ar['base_yaw']):.0f} deg",
-                     ar["grasp"]["type"], np.round(ar["q_nominal"], 4).tolist(), ar["joints"]])
-table(["system", "arm", "base origin (m)", "base yaw", "grasp", "nominal joints (rad)", "joints follow"],
-      rows)
+        rows.append(
+            [
+                name,
+                ar["name"],
+                ar["base_origin"],
+                f"{np.degrees(ar['base_yaw']):.0f} deg",
+                ar["grasp"]["type"],
+                np.round(ar["q_nominal"], 4).tolist(),
+                ar["joints"],
+            ]
+        )
+table(
+    ["system", "arm", "base origin (m)", "base yaw", "grasp", "nominal joints (rad)", "joints follow"], rows
+)
 
 kin = chain_kinematics(arm_desc)
 points_f = sp.lambdify([kin.q], sp.Matrix.hstack(*kin.origins, kin.tool_position).subs(arm_desc.quantities))
@@ -131,7 +149,7 @@ fig = plt.figure(figsize=(11, 4.5))
 for k, (name, model) in enumerate(models.items()):
     ax = fig.add_subplot(1, 2, k + 1, projection="3d")
     cdesc = descs[name]
-    q_nom = np.array(model.meta["cooperative"]["arms"][0]["q_nominal"])
+    q_nom = np.array(model.info.cooperative.arms[0].q_nominal)
     tips = []
     for placement, qi in zip(cdesc.arms, model.arm_configurations(q_nom)):
         R = np.array(placement.R.evalf(), dtype=float)
@@ -169,8 +187,10 @@ plt.show()
 X = tidy_matrix(paper.H, q)
 equation("X(q)", X, q)
 definitions = descs["paper"].parameterization.expressions
-table(["parameter", "as the description defines it"],
-      [[f"${latex(s)}$", f"${latex(e)}$"] for s, e in zip(paper.pi, definitions)])
+table(
+    ["parameter", "as the description defines it"],
+    [[f"${latex(s)}$", f"${latex(e)}$"] for s, e in zip(paper.pi, definitions)],
+)
 
 # %% [markdown]
 # This is $X = 2H + m_o J^T J$, exactly: with one arm's $H$ at half the cooperative parameters
@@ -182,8 +202,10 @@ half = [p_ / 2 for p_ in pi[:8]]
 J = arm.tool_jacobian
 identity = 2 * arm.linear.H(half) + pi[11] * J.T * J
 assert vanishes(paper.H - identity, q)
-markdown(r"$X - (2H(\pi_{1..8}/2) + \pi_{12} J^T J) = 0$ identically (checked exactly), "
-         r"where $\pi_{12} = m_o$.")
+markdown(
+    r"$X - (2H(\pi_{1..8}/2) + \pi_{12} J^T J) = 0$ identically (checked exactly), "
+    r"where $\pi_{12} = m_o$."
+)
 m_o_J = tidy_matrix(pi[11] * J.T * J, q)
 equation(r"m_o J^T J", m_o_J, q)
 
@@ -220,14 +242,21 @@ markdown(r"$(\dot X - 2C_r) + (\dot X - 2C_r)^T = 0$ identically (checked exactl
 
 # %%
 mp = models["paper"]
-q0 = np.array(mp.meta["cooperative"]["arms"][0]["q_nominal"])
+q0 = np.array(mp.info.cooperative.arms[0].q_nominal)
 tau = np.array([0.4, 2.0, -0.3])
 P = mp.distribute(q0, np.zeros(3), tau)
-P_sq = mp.distribute(q0, np.zeros(3), tau, squeeze=mp.meta["cooperative"]["friction"]["squeeze_to_hold_N"])
-table(["", "arm a (N m)", "arm b (N m)"],
-      [["tau = " + str(tau.tolist()), np.round(P[0], 4).tolist(), np.round(P[1], 4).tolist()],
-       [f"with squeeze {mp.meta['cooperative']['friction']['squeeze_to_hold_N']:.3g} N",
-        np.round(P_sq[0], 4).tolist(), np.round(P_sq[1], 4).tolist()]])
+P_sq = mp.distribute(q0, np.zeros(3), tau, squeeze=mp.info.cooperative.friction.squeeze_to_hold_N)
+table(
+    ["", "arm a (N m)", "arm b (N m)"],
+    [
+        ["tau = " + str(tau.tolist()), np.round(P[0], 4).tolist(), np.round(P[1], 4).tolist()],
+        [
+            f"with squeeze {mp.info.cooperative.friction.squeeze_to_hold_N:.3g} N",
+            np.round(P_sq[0], 4).tolist(),
+            np.round(P_sq[1], 4).tolist(),
+        ],
+    ],
+)
 W_paper = mp.backend.call("constraint_map", q0)
 assert np.allclose(W_paper, np.vstack([np.eye(3), np.eye(3)]))
 assert np.allclose(P_sq[0] + P_sq[1], tau) and np.allclose(P[0], tau / 2)
@@ -250,7 +279,7 @@ equation(r"\omega_o = J_{\omega,3}(q)\,\dot q,\quad J_{\omega,3}", tidy_matrix(k
 
 # %%
 mf = models["facing"]
-qf = np.array(mf.meta["cooperative"]["arms"][0]["q_nominal"])
+qf = np.array(mf.info.cooperative.arms[0].q_nominal)
 qA, qB = mf.arm_configurations(qf)
 W = mf.backend.call("constraint_map", qf)
 WA, WB = W[:3], W[3:]
@@ -283,14 +312,23 @@ for _ in range(20):
     worst = max(worst, float(np.max(np.abs(mf.H(qs, no_object) - arms_only))))
 obj_share = mf.H(qf, pf) - mf.H(qf, no_object)
 eig = np.linalg.eigvalsh(obj_share)
-markdown(f"max over 20 states of $|X_{{\\pi_o = 0}} - (H_A + W_B^T H_B W_B)|$ = {worst:.1e}; "
-         f"the object's share at the nominal pose has eigenvalues {np.round(eig, 5).tolist()}")
+markdown(
+    f"max over 20 states of $|X_{{\\pi_o = 0}} - (H_A + W_B^T H_B W_B)|$ = {worst:.1e}; "
+    f"the object's share at the nominal pose has eigenvalues {np.round(eig, 5).tolist()}"
+)
 assert worst < 1e-12
 assert np.min(eig) > -1e-12
-zero_cols_f = [mf.param_names[k] for k in range(mf.n_params) if np.allclose(
-    [mf.Y(qf + rng.uniform(-0.2, 0.2, 3), *rng.uniform(-1, 1, (3, 3)))[:, k] for _ in range(5)], 0)]
-markdown(f"zero columns of facing's $Y_r$: {zero_cols_f or 'none'}; the object's inertia matters here. "
-         "Base parameters: " + ", ".join(f"`{e}`" for e in mf.base_parameters))
+zero_cols_f = [
+    mf.param_names[k]
+    for k in range(mf.n_params)
+    if np.allclose(
+        [mf.Y(qf + rng.uniform(-0.2, 0.2, 3), *rng.uniform(-1, 1, (3, 3)))[:, k] for _ in range(5)], 0
+    )
+]
+markdown(
+    f"zero columns of facing's $Y_r$: {zero_cols_f or 'none'}; the object's inertia matters here. "
+    "Base parameters: " + ", ".join(f"`{e}`" for e in mf.base_parameters)
+)
 assert zero_cols_f == []
 
 # %% [markdown]
@@ -299,8 +337,10 @@ assert zero_cols_f == []
 
 # %%
 PA, PB = mf.distribute(qf, np.zeros(3), tau)
-table(["tau (N m)", "arm A (N m)", "arm B (N m)"],
-      [[str(tau.tolist()), np.round(PA, 4).tolist(), np.round(PB, 4).tolist()]])
+table(
+    ["tau (N m)", "arm A (N m)", "arm B (N m)"],
+    [[str(tau.tolist()), np.round(PA, 4).tolist(), np.round(PB, 4).tolist()]],
+)
 assert np.allclose(WA.T @ PA + WB.T @ PB, tau)
 
 # %% [markdown]
@@ -318,8 +358,12 @@ for _ in range(30):
     xq, xqd, xv, xa = (rng.uniform(-np.pi, np.pi, 3) for _ in range(4))
     xpi = rng.uniform(0.1, 2.0, len(pi))
     x = [*xq, *xqd, *xv, *xa, *xpi]
-    for got, want in [(mp.H(xq, xpi), f_X(*x)), (mp.C(xq, xqd, xpi), f_C(*x)),
-                      (mp.G(xq, xpi), np.ravel(f_G(*x))), (mp.Y(xq, xqd, xv, xa), f_Y(*x))]:
+    for got, want in [
+        (mp.H(xq, xpi), f_X(*x)),
+        (mp.C(xq, xqd, xpi), f_C(*x)),
+        (mp.G(xq, xpi), np.ravel(f_G(*x))),
+        (mp.Y(xq, xqd, xv, xa), f_Y(*x)),
+    ]:
         worst = max(worst, float(np.max(np.abs(got - want))))
 print(f"paper: generated vs symbolic, largest difference {worst:.1e}")
 assert worst < 1e-10

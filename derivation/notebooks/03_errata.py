@@ -41,8 +41,10 @@ root = model.folder.parent
 report = json.loads((root / "errata.json").read_text())
 summary = report["summary"]
 q = [P.q1, P.q2, P.q3]
-print(f"{root / 'errata.json'}: {summary['differing_entries']} differing entries, "
-      f"derived from {report['source']}")
+print(
+    f"{root / 'errata.json'}: {summary['differing_entries']} differing entries, "
+    f"derived from {report['source']}"
+)
 
 # %% [markdown]
 # ## Summary
@@ -59,6 +61,7 @@ table(["part of the paper", "entries that differ"], sorted(summary["by_part"].it
 # regressor that reproduces it. The printed appendix, checked exactly (and the positive
 # definiteness at sampled states with Table II's parameters):
 
+
 # %%
 def yes(b: bool) -> str:
     return "holds" if b else "**fails**"
@@ -72,9 +75,13 @@ def failures(p: dict) -> str:
     return ", ".join(f) if f else "-"
 
 
-table(["property", "printed", "derived", "where the printed model fails"],
-      [[p["property"], yes(p["printed_holds"]), yes(p["derived_holds"]), failures(p)]
-       for p in report["properties"]])
+table(
+    ["property", "printed", "derived", "where the printed model fails"],
+    [
+        [p["property"], yes(p["printed_holds"]), yes(p["derived_holds"]), failures(p)]
+        for p in report["properties"]
+    ],
+)
 
 # %% [markdown]
 # The printed inertia matrix, as printed (rendered from the fixture):
@@ -97,9 +104,36 @@ for row in report["rows"]:
     part = row["entry"].split("(")[0] if "(" in row["entry"] else " ".join(row["entry"].split()[:-1])
     groups.setdefault(part, []).append(row)
 
-names = {s.name: s for s in [*q, P.qd1, P.qd2, P.qd3, P.qdd1, P.qdd2, P.qdd3, P.v01, P.v02, P.v03,
-                             P.a01, P.a02, P.a03, P.a0, P.g, *P.pi, P.l1, P.l2, P.lc2, P.lc3, P.m2, P.m3,
-                             P.I_d, P.I2, P.I3]}
+names = {
+    s.name: s
+    for s in [
+        *q,
+        P.qd1,
+        P.qd2,
+        P.qd3,
+        P.qdd1,
+        P.qdd2,
+        P.qdd3,
+        P.v01,
+        P.v02,
+        P.v03,
+        P.a01,
+        P.a02,
+        P.a03,
+        P.a0,
+        P.g,
+        *P.pi,
+        P.l1,
+        P.l2,
+        P.lc2,
+        P.lc3,
+        P.m2,
+        P.m3,
+        P.I_d,
+        P.I2,
+        P.I3,
+    ]
+}
 # The report writes its derived forms with the paper's abbreviations c2 = cos q2, s23 = sin(q2 + q3).
 for tag, angle in (("1", P.q1), ("2", P.q2), ("3", P.q3), ("23", P.q2 + P.q3)):
     names[f"c{tag}"], names[f"s{tag}"] = sp.cos(angle), sp.sin(angle)
@@ -166,8 +200,18 @@ for row in report["rows"]:
     part, i, j = index(row["entry"])
     assert sp.expand(parse(row["printed"]) - fixture[part][i, j]) == 0, row["entry"]
     derived = parse(row["derived"]).subs(P.g, g)
-    f = sp.lambdify([q, [P.qd1, P.qd2, P.qd3], [P.v01, P.v02, P.v03], [P.qdd1, P.qdd2, P.qdd3],
-                     [P.a01, P.a02, P.a03], list(P.pi)], derived, "numpy")
+    f = sp.lambdify(
+        [
+            q,
+            [P.qd1, P.qd2, P.qd3],
+            [P.v01, P.v02, P.v03],
+            [P.qdd1, P.qdd2, P.qdd3],
+            [P.a01, P.a02, P.a03],
+            list(P.pi),
+        ],
+        derived,
+        "numpy",
+    )
     for _ in range(5):
         xq, xqd, xv, xa = (rng.uniform(-np.pi, np.pi, 3) for _ in range(4))
         xpi = rng.uniform(0.1, 2.0, 12)
@@ -184,8 +228,9 @@ for row in report["rows"]:
         got = float(f(xq, xqd, xv, xa, xa, xpi))
         worst = max(worst, abs(got - want))
     checked += 1
-print(f"{checked} printed forms equal the fixture; their derived forms equal the generated code "
-      f"to {worst:.1e}")
+print(
+    f"{checked} printed forms equal the fixture; their derived forms equal the generated code to {worst:.1e}"
+)
 assert worst < 1e-10 and checked > 0
 
 # %%
@@ -209,26 +254,37 @@ for _ in range(50):
     Xdot = (fX(xq + step * xqd) - fX(xq - step * xqd)) / (2 * step)
     N = Xdot - 2 * np.asarray(fh(xq, xqd), dtype=float)
     not_skew |= {f"({i + 1},{j + 1})" for i in range(3) for j in range(i, 3) if abs(N[i, j] + N[j, i]) > 1e-5}
-markdown(f"By numbers: asymmetric pairs of the printed $X$: {sorted(asym)}; pairs where "
-         f"$\\dot X - 2h$ is not skew: {sorted(not_skew)}.")
+markdown(
+    f"By numbers: asymmetric pairs of the printed $X$: {sorted(asym)}; pairs where "
+    f"$\\dot X - 2h$ is not skew: {sorted(not_skew)}."
+)
 assert sorted(asym) == sorted(props["X symmetric"]["printed_failures"])
 assert sorted(not_skew) == sorted(props["X' - 2h skew-symmetric"]["printed_failures"])
 lowest = [float(np.linalg.eigvalsh((fX(x) + fX(x).T) / 2)[0]) for x in rng.uniform(-np.pi, np.pi, (500, 3))]
 pd_prop = next(p for p in report["properties"] if p["property"].startswith("X positive definite"))
-generated_lowest = [float(np.linalg.eigvalsh(model.H(x, model.param_sets["table2"]))[0])
-                    for x in rng.uniform(-np.pi, np.pi, (100, 3))]
-markdown(f"Smallest eigenvalue of the printed $X$'s symmetric part at 500 random $q$ (Table II): "
-         f"{min(lowest):.4g}; of the generated $X$ at 100: {min(generated_lowest):.4g}.")
+generated_lowest = [
+    float(np.linalg.eigvalsh(model.H(x, model.param_sets["table2"]))[0])
+    for x in rng.uniform(-np.pi, np.pi, (100, 3))
+]
+markdown(
+    f"Smallest eigenvalue of the printed $X$'s symmetric part at 500 random $q$ (Table II): "
+    f"{min(lowest):.4g}; of the generated $X$ at 100: {min(generated_lowest):.4g}."
+)
 assert (min(lowest) <= 0) == (not pd_prop["printed_holds"])
 assert min(generated_lowest) > 0
 assert summary["derived_model_fails"] == [] and all(p["derived_holds"] for p in report["properties"])
 
 saved = ca.Function.load(str(root / report["printed_regressor"]["file"]))
-f_y0 = sp.lambdify([q, [P.qd1, P.qd2, P.qd3], [P.v01, P.v02, P.v03], [P.a01, P.a02, P.a03]],
-                   P.Y0.subs({P.g: g, P.a0: P.a01}), "numpy")
+f_y0 = sp.lambdify(
+    [q, [P.qd1, P.qd2, P.qd3], [P.v01, P.v02, P.v03], [P.a01, P.a02, P.a03]],
+    P.Y0.subs({P.g: g, P.a0: P.a01}),
+    "numpy",
+)
 for _ in range(20):
     x = [rng.uniform(-np.pi, np.pi, 3) for _ in range(4)]
     assert np.allclose(np.asarray(saved(*x)), np.asarray(f_y0(*x), dtype=float), rtol=0, atol=1e-12)
-markdown(f"`{report['printed_regressor']['file']}` equals the fixture's $y_0$ "
-         f"({report['printed_regressor']['note']})")
+markdown(
+    f"`{report['printed_regressor']['file']}` equals the fixture's $y_0$ "
+    f"({report['printed_regressor']['note']})"
+)
 print(f"notebook ran in {time.perf_counter() - t_start:.1f} s")

@@ -17,24 +17,22 @@
 # shows both laws as the code writes them, the Lyapunov function behind each, and one short run
 # of each on the paper's straight-line task, simulated on the generated functions.
 #
-# The laws live in `coopgen/controllers.py`, written once over a small array namespace so that the
+# The laws live in `coopgen/control/`, one class per controller, written once over a small array namespace so that the
 # simulator can compose them with numpy or CasADi. Here they are handed a third namespace, sympy's
 # matrix symbols, and print themselves: the formulas below are the code's, not a transcription.
 
 # %%
 import time
-from types import SimpleNamespace
-
 import matplotlib.pyplot as plt
 import numpy as np
 import sympy as sp
+from coopgen.paper.scenario import paper_controller, paper_path
+from coopgen.tasks import QuinticTimeLaw, joint_reference
 from coopgen_derive.notebooks.render import equation, markdown, table
 
 import coopgen
-from coopgen import controllers
-from coopgen import simulate as sim
-from coopgen.reproduce import paper_controller
-from coopgen.trajectories import QuinticTimeLaw, joint_reference, paper_path
+from coopgen import control as controllers
+from coopgen import sim
 
 t_start = time.perf_counter()
 model = coopgen.load_model("paper")
@@ -90,8 +88,15 @@ for name, x in [("e", e), (r"\dot e", ed), ("v_0", v0), ("a_0", a0), (r"\sigma",
 e_sym, sigma_sym = M("e", n, 1), M(r"\sigma", n, 1)
 # For display: the error, sigma and the parameter error by name (the code's 1/2 is the float 0.5).
 pi_err, pi_err_sym = pi_hat - pi_true, M(r"\tilde{\pi}", p, 1)
-short = {sigma: sigma_sym, e: e_sym, pi_err: pi_err_sym, sigma.T: sigma_sym.T, e.T: e_sym.T,
-         pi_err.T: pi_err_sym.T, sp.Float(0.5): sp.Symbol(r"\tfrac{1}{2}")}
+short = {
+    sigma: sigma_sym,
+    e: e_sym,
+    pi_err: pi_err_sym,
+    sigma.T: sigma_sym.T,
+    e.T: e_sym.T,
+    pi_err.T: pi_err_sym.T,
+    sp.Float(0.5): sp.Symbol(r"\tfrac{1}{2}"),
+}
 
 # %% [markdown]
 # ## The adaptive law (Eqs. 13, 21)
@@ -114,8 +119,8 @@ equation(r"\dot{\hat\pi}", rate)
 
 # %%
 H_r = M("X(q)", n, n)
-setup = SimpleNamespace(lam=Lam, kd=K_D, kpi=K_pi, plant_pi=pi_true)
-V_a = sim._lyapunov(setup, S, H_r, q, qd, pi_hat, (q_d, qd_d, qdd_d)).xreplace(short)
+adaptive = controllers.AdaptiveController(lam=Lam, kd=K_D, kpi=K_pi, pi_hat0=pi_hat)
+V_a = adaptive.lyapunov(S, H_r, q, qd, (q_d, qd_d, qdd_d), pi_hat, pi_true).xreplace(short)
 equation("V", V_a)
 
 # %% [markdown]
@@ -201,8 +206,9 @@ plt.show()
 rows = []
 for kind, log in logs.items():
     m = log.metrics()
-    rows.append([kind, *[f"{x:.3g}" for x in m["max_abs_error_deg"]],
-                 *[f"{x:.3g}" for x in m["final_abs_error_deg"]]])
+    rows.append(
+        [kind, *[f"{x:.3g}" for x in m["max_abs_error_deg"]], *[f"{x:.3g}" for x in m["final_abs_error_deg"]]]
+    )
 table(["law", "max abs e1 (deg)", "e2", "e3", "final abs e1 (last s)", "e2", "e3"], rows)
 
 # %% [markdown]
@@ -230,8 +236,10 @@ fig.tight_layout()
 plt.show()
 lr = logs["robust"]
 sat = np.abs(lr.w) > 1.0
-markdown(f"Robust run: the correction u is saturated ($|w_i| > \\varepsilon_i$) in "
-         f"{100 * sat.mean():.1f} % of the (step, parameter) samples.")
+markdown(
+    f"Robust run: the correction u is saturated ($|w_i| > \\varepsilon_i$) in "
+    f"{100 * sat.mean():.1f} % of the (step, parameter) samples."
+)
 
 # %% [markdown]
 # ## The simulation ran on the generated code, with these very laws
@@ -247,13 +255,34 @@ ctrl_r = paper_controller(model, "robust", "line")
 sets = model.param_sets
 worst = 0.0
 for k in np.linspace(0, len(la.t) - 2, 25).astype(int):
-    tau, _ = controllers.adaptive_step(model, la.q[k], la.qd[k], la.q_des[k], la.qd_des[k], la.qdd_des[k],
-                                       la.pi_hat[k], ctrl_a.lam, ctrl_a.kd, ctrl_a.kpi,
-                                       sets["table2"], sets["table3"])
+    tau, _ = controllers.adaptive_step(
+        model,
+        la.q[k],
+        la.qd[k],
+        la.q_des[k],
+        la.qd_des[k],
+        la.qdd_des[k],
+        la.pi_hat[k],
+        ctrl_a.lam,
+        ctrl_a.kd,
+        ctrl_a.kpi,
+        sets["table2"],
+        sets["table3"],
+    )
     worst = max(worst, float(np.max(np.abs(tau - la.tau[k]))))
-    tau, _ = controllers.robust_step(model, lr.q[k], lr.qd[k], lr.q_des[k], lr.qd_des[k], lr.qdd_des[k],
-                                     sets["table3"], sets["table4"], np.full(p, ctrl_r.eps), ctrl_r.lam,
-                                     ctrl_r.kd)
+    tau, _ = controllers.robust_step(
+        model,
+        lr.q[k],
+        lr.qd[k],
+        lr.q_des[k],
+        lr.qd_des[k],
+        lr.qdd_des[k],
+        sets["table3"],
+        sets["table4"],
+        np.full(p, ctrl_r.eps),
+        ctrl_r.lam,
+        ctrl_r.kd,
+    )
     worst = max(worst, float(np.max(np.abs(tau - lr.tau[k]))))
 print(f"logged torque vs controllers.*_step on the logged state: {worst:.2e} N m")
 assert worst < 1e-9

@@ -10,7 +10,7 @@
 # %% [markdown]
 # # 5. From the generated C: the regressor on an embedded target and from Python
 #
-# `make generate` writes, for every system, a C99 header and source in `generated/c/<system>/`:
+# `make generate` writes, for every system, a C99 header and source in `generated/<system>/c/`:
 # no heap, no dependency beyond libm, every function returning 0 or a negative code on a non-finite
 # input. This notebook calls the cooperative system's regressor $Y_r(q, \dot q, v, a)$ (the
 # function both controllers evaluate at every control step) three ways: from a small C program
@@ -36,10 +36,10 @@ import coopgen
 t_start = time.perf_counter()
 SYSTEM = "paper"
 model = coopgen.load_model(SYSTEM)
-prefix = SYSTEM.replace("-", "_")
+prefix = model.info.c.prefix
 PREFIX = prefix.upper()
-c_dir = model.folder.parent / "c" / SYSTEM
-header, source = c_dir / f"{prefix}.h", c_dir / f"{prefix}.c"
+header, source = model.folder / model.info.c.header, model.folder / model.info.c.source
+c_dir = header.parent
 cc = os.environ.get("CC") or shutil.which("cc")
 print(f"{model}; C sources in {c_dir.relative_to(model.folder.parent.parent)}; compiler {cc}")
 
@@ -102,17 +102,34 @@ markdown(f"```c{program}```")
 # %%
 work = Path(tempfile.mkdtemp(prefix="coopgen-nb5-"))
 (work / "main.c").write_text(program)
-command = [cc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-I", str(c_dir),
-           str(work / "main.c"), str(source), "-lm", "-o", str(work / "regressor_demo")]
+command = [
+    cc,
+    "-std=c99",
+    "-pedantic",
+    "-Wall",
+    "-Wextra",
+    "-Werror",
+    "-O2",
+    "-I",
+    str(c_dir),
+    str(work / "main.c"),
+    str(source),
+    "-lm",
+    "-o",
+    str(work / "regressor_demo"),
+]
 build = subprocess.run(command, capture_output=True, text=True)
 print(" ".join(Path(c).name if i else c for i, c in enumerate(command)))
 assert build.returncode == 0, build.stderr
 
 rng = np.random.default_rng(11)
-q0 = np.array(model.meta["cooperative"]["arms"][0]["q_nominal"])
+q0 = np.array(model.info.cooperative.arms[0].q_nominal)
 state = [q0 + rng.uniform(-0.3, 0.3, model.n), *rng.uniform(-1, 1, (3, model.n))]
-run = subprocess.run([str(work / "regressor_demo"), *[repr(float(x)) for x in np.concatenate(state)]],
-                     capture_output=True, text=True)
+run = subprocess.run(
+    [str(work / "regressor_demo"), *[repr(float(x)) for x in np.concatenate(state)]],
+    capture_output=True,
+    text=True,
+)
 assert run.returncode == 0, run.stderr
 lines = run.stdout.split()
 Y_c = np.array([float(x) for x in lines[: model.n * model.n_params]]).reshape(model.n, model.n_params)
@@ -177,8 +194,10 @@ for _ in range(200):
     pi = model.param_sets["table2"]
     Y_id = model.Y(s[0], s[1], s[1], s[3])  # v = q': the regressor of the inverse dynamics
     assert np.allclose(Y_id @ pi, model.inverse_dynamics(s[0], s[1], s[3], pi), rtol=0, atol=1e-12)
-print(f"C program vs CasADi: {np.max(np.abs(Y_c - Y_py_casadi)):.1e}; C library vs CasADi over 200 "
-      f"states: {worst:.1e} (relative)")
+print(
+    f"C program vs CasADi: {np.max(np.abs(Y_c - Y_py_casadi)):.1e}; C library vs CasADi over 200 "
+    f"states: {worst:.1e} (relative)"
+)
 assert worst <= 1e-12
 shutil.rmtree(work)
 print(f"notebook ran in {time.perf_counter() - t_start:.1f} s")

@@ -173,4 +173,3 @@ def error_kinds(diffs: list[dict[str, str]], rates: bool) -> list[str]:
     if wrong:
         tags.add("wrong coefficient")
     return sorted(tags)
-

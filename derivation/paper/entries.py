@@ -119,9 +119,7 @@ def check_properties(report: Report, sys_: DerivedSystem, gravity: sp.Expr, tabl
 
     def skew(X, h):
         N = time_derivative(X) - 2 * h
-        return [
-            f"({i + 1},{j + 1})" for i in range(3) for j in range(i, 3) if not is_zero(N[i, j] + N[j, i])
-        ]
+        return [f"({i + 1},{j + 1})" for i in range(3) for j in range(i, 3) if not is_zero(N[i, j] + N[j, i])]
 
     def model_rows(Y, X, h, G):
         r = Y * pi - (X * qdd + h * qd + G)
@@ -185,4 +183,3 @@ def check_properties(report: Report, sys_: DerivedSystem, gravity: sp.Expr, tabl
             "failures_are": "sampled states where the symmetric part of X has an eigenvalue <= 0",
         }
     )
-

@@ -201,4 +201,10 @@ def finish(systems: dict[str, DerivedSystem], out: Path) -> None:
     }
     (out / "errata.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
     (out / "errata.md").write_text(errata_markdown(report, sys_))
-    printed_regressor_function(sys_.gravity).save(str(out / SYSTEM / "printed_Y.casadi"))
+
+
+def add_printed_regressor(sys_: DerivedSystem) -> None:
+    """Before "paper" is written: its functions gain ``printed_Y``, the appendix's Y0 as printed,
+    so the runtime can run a controller on it."""
+    if sys_.name == SYSTEM:
+        sys_.functions["printed_Y"] = printed_regressor_function(sys_.gravity)

@@ -244,4 +244,3 @@ def eq8_fact(report: Report, sys_: DerivedSystem, arm: DerivedSystem) -> None:
             f"|H_2| = {np.linalg.norm(H1):.4g}",
         }
     )
-

@@ -276,7 +276,11 @@ def casadi_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
     length = {"q": n, "qd": n, "v": n, "a": n, "pi": p}
     fn_of = {"mass_matrix": "H", "coriolis_matrix": "C", "gravity": "G", "regressor": "Y"}
     kernels = {}
-    for kname, (ins, outs) in KERNELS.items():
+    table = dict(KERNELS)
+    if "constraint_residual" in funcs:  # the chain closes numerically: the C checks it
+        table["closure"] = (["q"], ["residual"])
+        fn_of["closure"] = "constraint_residual"
+    for kname, (ins, outs) in table.items():
         x = {a: ca.SX.sym(a, length[a]) for a in ins}
         if kname == "dynamics":
             H = funcs["H"](x["q"], x["pi"])

@@ -126,4 +126,3 @@ def wrap_declaration(head: str, params: list[str], width: int = 100) -> str:
 def c_double(x: float) -> str:
     r = repr(float(x))
     return r if any(ch in r for ch in ".eEn") else r + ".0"
-

@@ -8,7 +8,7 @@ import casadi as ca
 import sympy as sp
 
 from ...derive.system import DerivedSystem
-from .printer import spd_solve, to_casadi
+from .printer import contract_function, spd_solve, to_casadi
 
 
 def system_functions(sys: DerivedSystem) -> dict[str, ca.Function]:
@@ -24,28 +24,20 @@ def system_functions(sys: DerivedSystem) -> dict[str, ca.Function]:
     H, C, G, Y, pos, J, jdq = to_casadi(
         [sys.H, sys.C, sys.G, sys.Y, sys.tool_position, sys.tool_jacobian, sys.tool_jdot_qd], symbols
     )
-    qdd = ca.SX.sym("qdd", n)
-    tau = ca.SX.sym("tau", n)
-    return {
-        "H": ca.Function("H", [q, pi], [H], ["q", "pi"], ["H"]),
-        "C": ca.Function("C", [q, qd, pi], [C], ["q", "qd", "pi"], ["C"]),
-        "G": ca.Function("G", [q, pi], [G], ["q", "pi"], ["G"]),
-        "Y": ca.Function("Y", [q, qd, v, a], [Y], ["q", "qd", "v", "a"], ["Y"]),
-        "inverse_dynamics": ca.Function(
-            "inverse_dynamics", [q, qd, qdd, pi], [H @ qdd + C @ qd + G], ["q", "qd", "qdd", "pi"], ["tau"]
-        ),
-        "forward_dynamics": ca.Function(
-            "forward_dynamics",
-            [q, qd, tau, pi],
-            [spd_solve(H, tau - C @ qd - G)],
-            ["q", "qd", "tau", "pi"],
-            ["qdd"],
-        ),
-        "tool_position": ca.Function("tool_position", [q], [pos], ["q"], ["p"]),
-        "tool_jacobian": ca.Function("tool_jacobian", [q], [J], ["q"], ["J"]),
-        "tool_jdot_qd": ca.Function("tool_jdot_qd", [q, qd], [jdq], ["q", "qd"], ["Jdot_qd"]),
-        **sys.functions,
-    }
+    qdd, tau = ca.SX.sym("qdd", n), ca.SX.sym("tau", n)
+    values = {
+        "q": q, "qd": qd, "v": v, "a": a, "pi": pi, "qdd": qdd, "tau": tau,
+        "H": H, "C": C, "G": G, "Y": Y, "p": pos, "J": J, "jdot_qd": jdq,
+    }  # fmt: skip
+    out = {}
+    for name in ("H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd"):
+        out[name] = contract_function(name, values)
+    # inverse and forward dynamics share argument names with their results (tau, qdd)
+    out["inverse_dynamics"] = contract_function("inverse_dynamics", {**values, "tau": H @ qdd + C @ qd + G})
+    out["forward_dynamics"] = contract_function(
+        "forward_dynamics", {**values, "qdd": spd_solve(H, tau - C @ qd - G)}
+    )
+    return {**out, **sys.functions}
 
 
 def emit(sys: DerivedSystem, folder: Path) -> dict[str, dict[str, int]]:
@@ -55,4 +47,3 @@ def emit(sys: DerivedSystem, folder: Path) -> dict[str, dict[str, int]]:
         f.save(str(folder / f"{name}.casadi"))
         counts[name] = {"instructions": int(f.n_instructions()), "nodes": int(f.n_nodes())}
     return counts
-

@@ -9,6 +9,8 @@ from collections.abc import Callable
 import casadi as ca
 import sympy as sp
 
+from coopgen.contract import FUNCTIONS
+
 _FUNCS: dict[type, Callable] = {
     sp.sin: ca.sin,
     sp.cos: ca.cos,
@@ -93,3 +95,18 @@ def spd_solve(A: ca.SX, b: ca.SX) -> ca.SX:
     R = ca.chol(A)
     return ca.solve(R, ca.solve(R.T, b))
 
+
+def contract_function(name: str, values: dict[str, ca.SX]) -> ca.Function:
+    """The CasADi Function of the contract's ``name`` (``coopgen.contract.FUNCTIONS``), its inputs
+    and outputs taken from ``values`` by the contract's argument names, in the contract's order."""
+    spec = FUNCTIONS[name]
+    missing = [a for a in spec.inputs + spec.outputs if a not in values]
+    if missing:
+        raise ValueError(f"function {name}: no value for {missing}")
+    return ca.Function(
+        name,
+        [values[a] for a in spec.inputs],
+        [values[a] for a in spec.outputs],
+        list(spec.inputs),
+        list(spec.outputs),
+    )

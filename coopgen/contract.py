@@ -1,0 +1,183 @@
+"""The contract between the derivation and the runtime: every generated function, once.
+
+Each :class:`FunctionSpec` names a function, its inputs and outputs (each an :class:`Arg` with a
+shape in terms of ``n``, the joints of the system's coordinates, ``p``, its parameters, and ``m``,
+the joints of all arms of a cooperative system), which systems have it and whether the standalone C
+has it. The CasADi emitter, the C emitter and its templates, both runtime backends, ``Model`` and
+the documentation read these tables; no other signature table exists. A controller's C step is
+declared by the controller class itself (``coopgen.control``), from the same :data:`ARGS`.
+
+Shapes are those the runtime returns: a vector has shape ``(k,)``, a matrix ``(rows, cols)``; the C
+arrays hold the same entries, matrices row-major.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+Dim = int | str  # a number, or "n", "p", "m"
+
+
+@dataclass(frozen=True)
+class Arg:
+    """One input or output array (or an int flag, ``shape = ()`` and ``flag``)."""
+
+    name: str
+    shape: tuple[Dim, ...]
+    unit: str
+    doc: str
+    flag: bool = False  # an int in C, a bool in Python
+    nullable: bool = False  # may be NULL in C (None in Python): "not given"
+
+    def size(self, sizes: dict[str, int]) -> tuple[int, ...]:
+        """The concrete shape for a system's ``{"n": ..., "p": ..., "m": ...}``."""
+        return tuple(d if isinstance(d, int) else sizes[d] for d in self.shape)
+
+    def c_length(self) -> str:
+        """The number of doubles in C, in the header's macros N, P and M."""
+        parts = [str(d) if isinstance(d, int) else d.upper() for d in self.shape]
+        return " * ".join(parts) if parts else "1"
+
+
+def _args(*items: Arg) -> dict[str, Arg]:
+    return {a.name: a for a in items}
+
+
+ARGS: dict[str, Arg] = _args(
+    Arg("q", ("n",), "rad or m", "joint positions (rad for revolute, m for prismatic joints)"),
+    Arg("qd", ("n",), "rad/s or m/s", "joint rates q'"),
+    Arg("v", ("n",), "rad/s or m/s", "the velocity slot of Y(q, q', v, a) pi = H a + C(q, q') v + G"),
+    Arg("a", ("n",), "rad/s^2 or m/s^2", "the acceleration slot of Y"),
+    Arg("qdd", ("n",), "rad/s^2 or m/s^2", "joint accelerations q''"),
+    Arg("tau", ("n",), "N m or N", "joint torques (forces for prismatic joints)"),
+    Arg("pi", ("p",), "SI (kg, kg m, kg m^2)", "model parameters, in PARAM_NAMES order"),
+    Arg("H", ("n", "n"), "kg m^2", "joint-space inertia matrix"),
+    Arg("C", ("n", "n"), "kg m^2/s", "Coriolis/centrifugal matrix (Christoffel form)"),
+    Arg("G", ("n",), "N m", "gravity torques"),
+    Arg("Y", ("n", "p"), "N m per unit of pi_k", "regressor: Y[i*P + k] in C"),
+    Arg("p", (3,), "m", "tool point in the base frame"),
+    Arg("J", (3, "n"), "m/rad", "tool point Jacobian dp/dq"),
+    Arg("jdot_qd", (3,), "m/s^2", "J'(q, q') q'"),
+    Arg("q_arms", ("m",), "rad", "every arm's joints, arm after arm"),
+    Arg("W", ("m", "n"), "1", "constraint map: q_arms' = W q'"),
+    Arg("residual", (3,), "m", "the following arm's tool point minus its contact point"),
+    Arg("tau_arms", ("m",), "N m per N", "every arm's joint torques of a unit squeeze force"),
+    Arg("q_des", ("n",), "rad", "desired joint positions"),
+    Arg("qd_des", ("n",), "rad/s", "desired joint rates"),
+    Arg("qdd_des", ("n",), "rad/s^2", "desired joint accelerations"),
+    Arg("lambda", ("n",), "1/s", "diagonal of Lambda"),
+    Arg("kd", ("n",), "N m s/rad", "diagonal of K_D"),
+)
+
+
+@dataclass(frozen=True)
+class FunctionSpec:
+    """One generated function. ``c_name`` is its C name after the system prefix; ``kinds`` the
+    system kinds that have it ("closure": cooperative systems whose following arms are solved
+    numerically); ``in_c`` whether the standalone C has it (the others come from CasADi)."""
+
+    name: str
+    c_name: str
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    summary: str
+    kinds: tuple[str, ...] = ("arm", "cooperative")
+    in_c: bool = True
+
+    def args(self, table: dict[str, Arg] = ARGS) -> list[Arg]:
+        return [table[a] for a in self.inputs + self.outputs]
+
+
+FUNCTIONS: dict[str, FunctionSpec] = {
+    f.name: f
+    for f in (
+        FunctionSpec("H", "mass_matrix", ("q", "pi"), ("H",), "H(q) for parameters pi."),
+        FunctionSpec(
+            "C",
+            "coriolis_matrix",
+            ("q", "qd", "pi"),
+            ("C",),
+            "C(q, q') in Christoffel form: H' - 2C is skew, C q' the velocity torques.",
+        ),
+        FunctionSpec("G", "gravity", ("q", "pi"), ("G",), "G(q), the gravity torques."),
+        FunctionSpec(
+            "Y",
+            "regressor",
+            ("q", "qd", "v", "a"),
+            ("Y",),
+            "Slotine-Li regressor: Y(q, q', v, a) pi = H(q) a + C(q, q') v + G(q).",
+        ),
+        FunctionSpec(
+            "inverse_dynamics",
+            "inverse_dynamics",
+            ("q", "qd", "qdd", "pi"),
+            ("tau",),
+            "tau = H(q) q'' + C(q, q') q' + G(q).",
+        ),
+        FunctionSpec(
+            "forward_dynamics",
+            "forward_dynamics",
+            ("q", "qd", "tau", "pi"),
+            ("qdd",),
+            "q'' = H(q)^-1 (tau - C(q, q') q' - G(q)).",
+        ),
+        FunctionSpec("tool_position", "tool_position", ("q",), ("p",), "Tool point position."),
+        FunctionSpec("tool_jacobian", "tool_jacobian", ("q",), ("J",), "Tool point Jacobian."),
+        FunctionSpec(
+            "tool_jdot_qd",
+            "tool_jdot_qd",
+            ("q", "qd"),
+            ("jdot_qd",),
+            "The velocity-product part of the tool point's acceleration.",
+        ),
+        FunctionSpec(
+            "arm_configurations",
+            "arm_configurations",
+            ("q",),
+            ("q_arms",),
+            "Every arm's joints at the reduced coordinates q.",
+            kinds=("cooperative",),
+            in_c=False,
+        ),
+        FunctionSpec(
+            "constraint_map",
+            "constraint_map",
+            ("q",),
+            ("W",),
+            "W(q) with q_arms' = W q'.",
+            kinds=("cooperative",),
+            in_c=False,
+        ),
+        FunctionSpec(
+            "constraint_residual",
+            "constraint_residual",
+            ("q",),
+            ("residual",),
+            "How far the following arm's tool point is from its contact point.",
+            kinds=("closure",),
+            in_c=False,
+        ),
+        FunctionSpec(
+            "squeeze_torques",
+            "squeeze_torques",
+            ("q",),
+            ("tau_arms",),
+            "Every arm's joint torques of a unit internal force along the contact line.",
+            kinds=("cooperative",),
+            in_c=False,
+        ),
+        FunctionSpec(
+            "printed_Y",
+            "printed_regressor",
+            ("q", "qd", "v", "a"),
+            ("Y",),
+            "The paper's appendix regressor Y0(q, q', v0, a0) exactly as printed (for its errata).",
+            kinds=("paper",),
+            in_c=False,
+        ),
+    )
+}
+
+# The joint-space dynamics every system has (and the C of every system carries).
+DYNAMICS = ("H", "C", "G", "Y", "inverse_dynamics", "forward_dynamics")
+KINEMATICS = ("tool_position", "tool_jacobian", "tool_jdot_qd")

@@ -1,0 +1,195 @@
+"""Joint references from task-space paths: q_d by inverse kinematics (solved once at the start on
+the model's preferred branch, then continued by Newton steps warm-started from the previous sample),
+q_d' = J^-1 p', q_d'' = J^-1 (p'' - J' q_d'). Before any simulation runs, every sample is checked: a
+tool point out of reach ("leaves the workspace") or a Jacobian with |det J| below a threshold
+("passes a singularity") is a :class:`TrajectoryError` naming the time and the point.
+
+The reference is computed on a given time grid (the simulator passes its RK4 grid including the
+half steps), in one CasADi call for the whole grid, so that a 3 s run at dt = 1e-4 costs well
+under a second.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .paths import QuinticTimeLaw, ToolPath
+
+if TYPE_CHECKING:
+    from ..model import Model
+
+Array = NDArray[np.float64]
+
+
+DET_J_MIN = 1e-3  # m^3: |det J| of the 3 x 3 tool Jacobian below this counts as singular
+
+
+IK_RESIDUAL_TOL = 1e-9  # m: a continued IK solution farther than this from p(t) is a failure
+
+
+_NEWTON_STEPS = 5  # per sample: 2 reach rounding level on a smooth stretch, 5 follow a path up to the
+
+
+# edge of the workspace, so that the first failing sample is the first one out of reach
+_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Model -> {name: ca.Function}
+
+
+class TrajectoryError(ValueError):
+    """A path that cannot be followed: ``t`` (s) and ``point`` (m) say where it fails."""
+
+    def __init__(self, message: str, t: float, point: Array):
+        super().__init__(message)
+        self.t = t
+        self.point = point
+
+
+# --- joint reference -------------------------------------------------------------------------
+@dataclass
+class JointReference:
+    """Samples of the task and of the joint reference on a time grid."""
+
+    t: Array  # (m,)
+    p: Array  # (m, 3) tool point, m
+    dp: Array  # (m, 3) m/s
+    ddp: Array  # (m, 3) m/s^2
+    q: Array  # (m, n) rad
+    qd: Array  # (m, n) rad/s
+    qdd: Array  # (m, n) rad/s^2
+    det_j: Array  # (m,) det of the tool Jacobian at q
+
+
+def _start(model: Model, p: Array) -> Array:
+    """The model's preferred IK solution at the path's first point (a full seed search, so it is
+    remembered per model and point)."""
+    cache = _FUNCTIONS.setdefault(model, {}).setdefault("ik_start", {})
+    key = tuple(np.round(p, 15))
+    if key not in cache:
+        cache[key] = model.ik(p)
+    return cache[key].copy()
+
+
+def _continuation(model: Model) -> ca.Function:
+    """(q_prev, p) -> q: a few Newton steps on tool(q) = p from the previous sample's solution."""
+    cache = _FUNCTIONS.setdefault(model, {})
+    if "ik_step" in cache:
+        return cache["ik_step"]
+    fk, jac = model.backend.casadi_function("tool_position"), model.backend.casadi_function("tool_jacobian")
+    q0, p = ca.SX.sym("q_prev", model.n), ca.SX.sym("p", 3)
+    q = q0
+    for _ in range(_NEWTON_STEPS):
+        q = q + ca.solve(jac(q), p - fk(q))
+    fn = ca.Function("ik_step", [q0, p], [q])
+    cache["ik_step"] = fn
+    return fn
+
+
+def _differential(model: Model) -> ca.Function:
+    """(q, p, p', p'') -> (q', q'', det J, |tool(q) - p|)."""
+    cache = _FUNCTIONS.setdefault(model, {})
+    if "ik_rates" in cache:
+        return cache["ik_rates"]
+    fk, jac = model.backend.casadi_function("tool_position"), model.backend.casadi_function("tool_jacobian")
+    jdot = model.backend.casadi_function("tool_jdot_qd")
+    q, p, dp, ddp = (ca.SX.sym(s, k) for s, k in (("q", model.n), ("p", 3), ("dp", 3), ("ddp", 3)))
+    J = jac(q)
+    qd = ca.solve(J, dp)
+    qdd = ca.solve(J, ddp - jdot(q, qd))
+    fn = ca.Function("ik_rates", [q, p, dp, ddp], [qd, qdd, ca.det(J), ca.norm_2(fk(q) - p)])
+    cache["ik_rates"] = fn
+    return fn
+
+
+def joint_reference(
+    model: Model,
+    path: ToolPath,
+    times: ArrayLike,
+    law: QuinticTimeLaw | None = None,
+    singular_tol: float = DET_J_MIN,
+) -> JointReference:
+    """q_d, q_d', q_d'' of ``path`` under the time law ``law`` (quintic, T = 2 s by default) at
+    the increasing ``times``. Raises :class:`TrajectoryError` at the first sample that is out of
+    reach or where |det J| < ``singular_tol``."""
+    if model.n != 3:
+        raise ValueError(
+            f"model {model.name!r}: task-space paths need 3 joints for a 3-D tool point, not {model.n}"
+        )
+    law = law or QuinticTimeLaw()
+    t = np.asarray(times, dtype=float)
+    if t.ndim != 1 or len(t) == 0 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise ValueError(
+            f"times: expected a non-empty increasing array of finite seconds, got shape {t.shape}"
+        )
+    s, ds, dds = law.evaluate(t)
+    ps, dps, ddps = path.evaluate(s)
+    p = ps
+    dp = dps * ds[:, None]
+    ddp = ddps * ds[:, None] ** 2 + dps * dds[:, None]
+
+    try:
+        q_start = _start(model, p[0])
+    except ValueError as exc:
+        raise TrajectoryError(
+            f"path {path.name!r} starts out of the workspace at t = {t[0]:.4f} s, p = {_fmt(p[0])}: {exc}",
+            float(t[0]),
+            p[0],
+        ) from None
+
+    m = len(t)
+    q = np.asarray(_continuation(model).mapaccum("ik_path", m)(q_start, p.T).full()).T
+    q[0] = q_start
+    rates = _differential(model).map(m)
+    qd, qdd, det, residual = (np.asarray(x.full()) for x in rates(q.T, p.T, dp.T, ddp.T))
+    qd, qdd, det, residual = qd.T, qdd.T, det.ravel(), residual.ravel()
+
+    bad_reach = ~np.isfinite(residual) | (residual > IK_RESIDUAL_TOL)
+    bad_det = ~np.isfinite(det) | (np.abs(det) < singular_tol)
+    if np.any(bad_reach | bad_det):
+        _reject(model, path, t, p, det, bad_reach, bad_det, singular_tol)
+    return JointReference(t=t, p=p, dp=dp, ddp=ddp, q=q, qd=qd, qdd=qdd, det_j=det)
+
+
+def _fmt(p: Array) -> str:
+    return "(" + ", ".join(f"{x:.4f}" for x in p) + ") m"
+
+
+def unreachable_reason(model: Model, p: Array) -> str | None:
+    """The IK's message if ``p`` is out of reach, else None."""
+    try:
+        model.ik(p)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+def _reject(
+    model: Model, path: ToolPath, t: Array, p: Array, det: Array, bad_reach: Array, bad_det: Array, tol: float
+) -> None:
+    """Raise the TrajectoryError for the first failing sample."""
+    k = int(np.argmax(bad_reach | bad_det))
+    name = path.name
+    if bad_reach[k]:
+        why = unreachable_reason(model, p[k])
+        if why is not None:
+            msg = f"path {name!r} leaves the workspace at t = {t[k]:.4f} s, p = {_fmt(p[k])}: {why}"
+        else:
+            msg = (
+                f"path {name!r}: the inverse kinematics loses the path at t = {t[k]:.4f} s, p = {_fmt(p[k])} "
+                f"(a jump between solution branches, as near a singularity)"
+            )
+        raise TrajectoryError(msg, float(t[k]), p[k])
+    msg = (
+        f"path {name!r} passes a singularity at t = {t[k]:.4f} s, p = {_fmt(p[k])}: "
+        f"|det J| = {abs(det[k]):.3g} < {tol:g}"
+    )
+    later = np.flatnonzero(bad_reach[k:])
+    if len(later):
+        j = k + int(later[0])
+        if unreachable_reason(model, p[j]) is not None:
+            msg += f"; it then leaves the workspace at t = {t[j]:.4f} s, p = {_fmt(p[j])}"
+    raise TrajectoryError(msg, float(t[k]), p[k])
