@@ -159,7 +159,8 @@ def lambdified(model: coopgen.Model):
     import sympy as sp
     from coopgen_derive.generate import MODELS, derive
 
-    needed = [arm.system for arm in (model.info.cooperative.arms if model.info.cooperative else [])] + [model.name]
+    arms = model.info.cooperative.arms if model.info.cooperative else []
+    needed = [arm.system for arm in arms] + [model.name]
     derived: dict = {}
     for name in dict.fromkeys(needed):
         s = derive(MODELS / f"{name}.toml", derived)

@@ -73,8 +73,9 @@ def _entries(api: Api) -> list[tuple[str, list[tuple[str, int]], list[tuple[str,
     out = []
     for spec, table in c_functions(api.model.info).values():
         args = spec.args(table)
-        ins = [(a.name, int(np.prod(a.size(api.sizes)))) for a in args if a.name in spec.inputs and not a.flag]
-        outs = [(a.name, int(np.prod(a.size(api.sizes)))) for a in args if a.name in spec.outputs]
+        length = {a.name: int(np.prod(a.size(api.sizes))) for a in args}
+        ins = [(a.name, length[a.name]) for a in args if a.name in spec.inputs and not a.flag]
+        outs = [(a.name, length[a.name]) for a in args if a.name in spec.outputs]
         flags = [a for a in args if a.flag]
         for value in (0, 1) if flags else (None,):
             out.append((spec.c_name, ins, outs, [] if value is None else [ctypes.c_int(value)]))

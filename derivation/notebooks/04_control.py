@@ -17,22 +17,24 @@
 # shows both laws as the code writes them, the Lyapunov function behind each, and one short run
 # of each on the paper's straight-line task, simulated on the generated functions.
 #
-# The laws live in `coopgen/control/`, one class per controller, written once over a small array namespace so that the
-# simulator can compose them with numpy or CasADi. Here they are handed a third namespace, sympy's
-# matrix symbols, and print themselves: the formulas below are the code's, not a transcription.
+# The laws live in `coopgen/control/`, one class per controller, written once over a small array
+# namespace so that the simulator can compose them with numpy or CasADi. Here they are handed a
+# third namespace, sympy's matrix symbols, and print themselves: the formulas below are the code's,
+# not a transcription.
 
 # %%
 import time
+
 import matplotlib.pyplot as plt
 import numpy as np
 import sympy as sp
-from coopgen.paper.scenario import paper_controller, paper_path
-from coopgen.tasks import QuinticTimeLaw, joint_reference
 from coopgen_derive.notebooks.render import equation, markdown, table
 
 import coopgen
 from coopgen import control as controllers
 from coopgen import sim
+from coopgen.paper.scenario import paper_controller, paper_path
+from coopgen.tasks import QuinticTimeLaw, joint_reference
 
 t_start = time.perf_counter()
 model = coopgen.load_model("paper")
