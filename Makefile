@@ -2,39 +2,55 @@
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip install --progress-bar on
 # sympy's CSE and set iteration must not vary between runs: generated/ is compared byte for byte.
 export PYTHONHASHSEED := 0
 
-.PHONY: setup generate test demo lint docs bench clean
+.PHONY: setup setup-test generate test test-slow demo lint docs bench clean
 
-setup: $(VENV)/.installed
+# The main job needs the runtime, the derivation and the plots; the tests add Pinocchio, MuJoCo,
+# example-robot-data, the notebook tools (about 1.3 GB more).
+setup: $(VENV)/.installed-demo
+setup-test: $(VENV)/.installed-test
 
-$(VENV)/.installed: pyproject.toml
+$(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[derive,plots,test,docs]'
+	$(PIP) --upgrade pip
+
+$(VENV)/.installed-demo: pyproject.toml | $(VENV)/bin/python
+	@echo "installing coopgen with the derive and plots extras into $(VENV) ..."
+	$(PIP) -e '.[derive,plots]'
 	touch $@
 
+$(VENV)/.installed-test: pyproject.toml $(VENV)/.installed-demo
+	@echo "installing the test and docs extras into $(VENV) (a large download, once) ..."
+	$(PIP) -e '.[derive,plots,test,docs]'
+	touch $@
+
+# Re-derives only the systems whose description or derivation sources changed (index.json).
 generate: setup
 	$(PY) -m coopgen_derive.generate
 
-test: setup
+test: setup-test
 	$(PY) -m ruff check .
 	$(PY) -m pytest
 
-# The paper's Figs. 2-7: (line, semicircle) x (adaptive, robust) on "paper", into results/.
+test-slow: setup-test
+	$(PY) -m pytest -m slow || test $$? -eq 5  # 5: no test is marked slow
+
+# The paper's Figs. 2-7: (line, semicircle) x (adaptive, robust, computed torque), into results/.
 demo: generate
 	$(PY) -m coopgen reproduce --out results
 
-lint: setup
+lint: setup-test
 	$(PY) -m ruff check .
 
 # Execute the derivation notebooks (derivation/notebooks/*.py) into build/docs/ as .ipynb and HTML.
-docs: setup
+docs: setup-test
 	$(PY) -m coopgen_derive.notebooks.build --out build/docs
 
 # Per-call time of H, forward dynamics and Y: generated C (C loop, ctypes), CasADi, Pinocchio, lambdify.
-bench: setup
+bench: setup-test
 	$(PY) bench/bench_dynamics.py
 
 clean:

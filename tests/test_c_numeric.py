@@ -83,11 +83,11 @@ def _states(model: coopgen.Model, rng: np.random.Generator) -> dict[str, np.ndar
 @pytest.fixture(scope="module")
 def derived() -> dict[str, object]:
     """The DerivedSystem of every generated system, derived afresh."""
-    from coopgen_derive.generate import _ordered, derive
+    from coopgen_derive.generate import derive, ordered
 
     out: dict[str, object] = {}
     paths = {p.stem: p for p in MODELS.glob("*.toml")}
-    for path in _ordered([paths[s] for s in SYSTEMS if s in paths]):
+    for path in ordered([paths[s] for s in SYSTEMS if s in paths]):
         system = derive(path, out)
         out[system.name] = system
     return out

@@ -7,9 +7,9 @@ import argparse
 import sys
 
 from .. import __version__
-from . import info, reproduce, simulate
+from . import derive, info, reproduce, simulate
 
-COMMANDS = (info, simulate, reproduce)
+COMMANDS = (info, derive, simulate, reproduce)
 EXIT_USAGE = 2  # bad input: the message names the field and the value
 
 
@@ -29,3 +29,6 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # every refusal of bad input is a ValueError naming what was wrong
         print(f"coopgen {args.command}: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:  # the reader went away (`coopgen info X | head`): nothing to report
+        sys.stderr.close()
+        return 0

@@ -341,6 +341,7 @@ def derive_cooperative(path: Path, source: str, derived: dict[str, DerivedSystem
         tool_jdot_qd=arm1.tool_jdot_qd,
         gravity=desc.gravity,
         extra=extra,
+        path=path,
     )
     H_s = lin.H(pi)
     C_s = christoffel_matrix(H_s, q, qd)

@@ -7,6 +7,7 @@ parameter vector, H(q, pi), C(q, q', pi), G(q, pi), Y(q, q', v, a) and the tool 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import sympy as sp
@@ -14,6 +15,7 @@ import sympy as sp
 from coopgen.schema import FORMAT as SCHEMA_FORMAT
 
 from ..describe.arm import ArmDescription
+from ..stages import stage
 from .base_parameters import BaseParameters, base_parameters, regressor_samples
 from .dynamics import christoffel_matrix, standard_dynamics
 from .kinematics import chain_kinematics
@@ -47,6 +49,7 @@ class DerivedSystem:
     # CasADi Functions built directly (cooperative systems): they join the Functions emitted from
     # the sympy fields, and replace them when H is None (a reduction that is not symbolic).
     functions: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None  # the description file (never written into generated files)
 
     @property
     def n(self) -> int:
@@ -75,21 +78,25 @@ class DerivedSystem:
 
 
 def derive_arm(desc: ArmDescription, source: str) -> DerivedSystem:
-    kin = chain_kinematics(desc)
-    dyn = standard_dynamics(kin, desc.gravity)
-    lin = linear_model(desc, dyn)
-    q = kin.q
-    qd, v, a = rate_symbols(desc.n)
-    pi = lin.pi_symbols()
-    H = lin.H(pi)
-    C = christoffel_matrix(H, q, qd)
-    G = lin.G(pi)
-    Y = regressor(lin, qd, v, a)
-    tool = kin.tool_position.subs(desc.quantities)
-    J = kin.tool_jacobian.subs(desc.quantities)
-    jdot = sum((J.diff(qk) * qdk for qk, qdk in zip(q, qd)), sp.zeros(*J.shape))
-    jdot_qd = jdot * sp.Matrix(qd)
-    base = base_parameters(regressor_samples(Y, [q, qd, v, a]))
+    with stage("kinematics"):
+        kin = chain_kinematics(desc)
+        q = kin.q
+        qd, v, a = rate_symbols(desc.n)
+        tool = kin.tool_position.subs(desc.quantities)
+        J = kin.tool_jacobian.subs(desc.quantities)
+        jdot = sum((J.diff(qk) * qdk for qk, qdk in zip(q, qd)), sp.zeros(*J.shape))
+        jdot_qd = jdot * sp.Matrix(qd)
+    with stage("dynamics"):
+        dyn = standard_dynamics(kin, desc.gravity)
+        lin = linear_model(desc, dyn)
+        pi = lin.pi_symbols()
+        H = lin.H(pi)
+        C = christoffel_matrix(H, q, qd)
+        G = lin.G(pi)
+    with stage("regressor"):
+        Y = regressor(lin, qd, v, a)
+    with stage("base parameters"):
+        base = base_parameters(regressor_samples(Y, [q, qd, v, a]))
     param_sets = {"nominal": lin.nominal, **desc.param_sets}
     extra: dict[str, Any] = {}
     if desc.ik_branch is not None:
@@ -117,4 +124,5 @@ def derive_arm(desc: ArmDescription, source: str) -> DerivedSystem:
         base=base,
         gravity=desc.gravity,
         extra=extra,
+        path=desc.path,
     )

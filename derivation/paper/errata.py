@@ -27,6 +27,7 @@ from .entries import Report, check_properties, compare_entries, printed_symbols,
 from .tables import check_tables, eq8_fact, short_number
 
 SYSTEM = "paper"
+OUTPUTS = ("errata.md", "errata.json")
 
 
 ARM = "paper-arm"
@@ -185,9 +186,8 @@ def finish(systems: dict[str, DerivedSystem], out: Path) -> None:
     if SYSTEM not in systems or ARM not in systems:
         return
     sys_, arm = systems[SYSTEM], systems[ARM]
-    root = Path(__file__).resolve().parent.parent.parent
-    arm_path = root / arm.source
-    coop_path = root / sys_.source
+    assert sys_.path is not None and arm.path is not None
+    arm_path, coop_path = arm.path, sys_.path
     report = build_report(sys_, arm, arm_path, coop_path)
     data = {
         "system": sys_.name,
