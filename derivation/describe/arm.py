@@ -10,21 +10,33 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import sympy as sp
 
 from .fields import (
-    INERTIA_KEYS,
     FieldReader,
     Parameterization,
-    check_inertia,
+    read_inertia,
     read_param_sets,
     read_parameterization,
     read_quantities,
-    read_toml,
     three_finite_numbers,
+)
+from .files import read_toml
+from .schema import (
+    ARM_KEYS,
+    IK_KEYS,
+    JOINT_KEYS,
+    JOINT_LIMIT_KEYS,
+    JOINT_TYPES,
+    LINK_KEYS,
+    MAX_GRAVITY,
+    MAX_JOINT_EFFORT,
+    MAX_JOINT_POSITION,
+    MAX_JOINT_VELOCITY,
+    MAX_LINKS,
+    TOOL_KEYS,
 )
 
 
@@ -85,48 +97,57 @@ def load_arm(path: str | Path) -> ArmDescription:
 
 
 def parse_arm(data: dict, path: Path, sha256: str = "") -> ArmDescription:
+    r0 = FieldReader(path, {}, {})
+    r0.keys(data, "", ARM_KEYS)
+    kind = data.get("kind", "arm")
+    if kind != "arm":
+        raise r0.fail("kind", kind, "expected 'arm' (a serial-arm description)")
     symbols, values = read_quantities(data, path)
     r = FieldReader(path, symbols, values)
-    name = r.get(data, "name", "name")
-    if not isinstance(name, str) or not name:
-        raise r.fail("name", name, "expected a non-empty string")
-    gravity = r.get(data, "gravity", "gravity")
-    if isinstance(gravity, bool) or not isinstance(gravity, (int, float)) or not gravity >= 0:
-        raise r.fail("gravity", gravity, "expected the magnitude of g along -z, a number >= 0")
+    name = r.name(data, "name", "name", system=True)
+    title = r.title(data, name)
+    gravity = r.real(
+        data,
+        "gravity",
+        "gravity",
+        0.0,
+        MAX_GRAVITY,
+        f"expected the magnitude of g along -z, a number >= 0 and <= {MAX_GRAVITY:g} (m/s^2)",
+    )
 
-    raw_links = r.get(data, "links", "links")
-    if not isinstance(raw_links, list) or not raw_links:
-        raise r.fail("links", raw_links, "expected a non-empty array of tables")
+    raw_links = r.tables(data, "links", "links", MAX_LINKS)
     links = [read_link(r, i, raw) for i, raw in enumerate(raw_links)]
     link_names = [ln.name for ln in links]
     if len(set(link_names)) != len(link_names):
         raise r.fail("links[].name", link_names, "link names must be unique")
+    check_moving_mass(r, links)
 
-    tool = r.get(data, "tool", "tool")
+    tool = r.table(data, "tool", "tool", TOOL_KEYS)
     tool_link_name = r.get(tool, "link", "tool.link")
     if tool_link_name not in link_names:
         raise r.fail("tool.link", tool_link_name, f"no such link (links are {link_names})")
     tool_point = r.vec3(tool, "point", "tool.point")
+    tool_rpy = r.angles(tool, "rpy", "tool.rpy")
 
     param = read_parameterization(r, data.get("parameters"), len(links))
     param_sets = read_param_sets(r, data.get("param_sets", {}), len(param.names))
 
     ik_branch = None
     if "ik" in data:
-        ik = data["ik"]
+        ik = r.table(data, "ik", "ik", IK_KEYS)
         joint = r.get(ik, "branch_joint", "ik.branch_joint")
         if joint not in link_names:
             raise r.fail("ik.branch_joint", joint, f"no such link (links are {link_names})")
         sign = r.get(ik, "branch_sign", "ik.branch_sign")
-        if sign not in (-1, 1):
+        if isinstance(sign, bool) or sign not in (-1, 1):
             raise r.fail("ik.branch_sign", sign, "expected -1 or 1")
         ik_branch = (link_names.index(joint), int(sign))
 
     return ArmDescription(
         path=path,
         name=name,
-        title=str(data.get("title", name)),
-        gravity=float(gravity),
+        title=title,
+        gravity=gravity,
         quantities=values,
         links=links,
         tool_link=link_names.index(tool_link_name),
@@ -135,19 +156,17 @@ def parse_arm(data: dict, path: Path, sha256: str = "") -> ArmDescription:
         param_sets=param_sets,
         ik_branch=ik_branch,
         sha256=sha256,
+        tool_rpy=tool_rpy,
     )
 
 
-def read_link(r: FieldReader, i: int, raw: Any) -> Link:
+def read_link(r: FieldReader, i: int, raw: dict) -> Link:
     where = f"links[{i}]"
-    if not isinstance(raw, dict):
-        raise r.fail(where, raw, "expected a table")
-    name = r.get(raw, "name", f"{where}.name")
-    joint = r.get(raw, "joint", f"{where}.joint")
+    r.keys(raw, where, LINK_KEYS)
+    name = r.name(raw, "name", f"{where}.name")
+    joint = r.table(raw, "joint", f"{where}.joint", JOINT_KEYS)
     origin = r.vec3(joint, "origin", f"{where}.joint.origin")
-    rpy = joint.get("rpy", [0.0, 0.0, 0.0])
-    if not three_finite_numbers(rpy):
-        raise r.fail(f"{where}.joint.rpy", rpy, "expected 3 finite numbers (radians)")
+    rpy = r.angles(joint, "rpy", f"{where}.joint.rpy")
     axis_raw = r.get(joint, "axis", f"{where}.joint.axis")
     if not three_finite_numbers(axis_raw):
         raise r.fail(f"{where}.joint.axis", axis_raw, "expected 3 finite numbers")
@@ -156,32 +175,81 @@ def read_link(r: FieldReader, i: int, raw: Any) -> Link:
         raise r.fail(f"{where}.joint.axis", axis_raw, "the joint axis must not be zero")
     if abs(np.linalg.norm(axis) - 1.0) > 1e-9:
         raise r.fail(f"{where}.joint.axis", axis_raw, "the joint axis must be a unit vector")
+    joint_type = r.get(joint, "type", f"{where}.joint.type", "revolute")
+    if not isinstance(joint_type, str) or joint_type not in JOINT_TYPES:
+        raise r.fail(f"{where}.joint.type", joint_type, f"expected one of {list(JOINT_TYPES)}")
+    limits = read_limits(r, joint, f"{where}.joint.limits") if "limits" in joint else None
 
-    mass = r.expr(r.get(raw, "mass", f"{where}.mass"), f"{where}.mass")
-    if r.number(mass) < 0:
-        raise r.fail(f"{where}.mass", raw["mass"], f"mass must be >= 0 (evaluates to {r.number(mass)})")
+    mass = r.mass(raw, f"{where}.mass", positive=False)
     com = r.vec3(raw, "com", f"{where}.com")
-    inertia_raw = r.get(raw, "inertia", f"{where}.inertia")
-    if not isinstance(inertia_raw, dict):
-        raise r.fail(f"{where}.inertia", inertia_raw, "expected a table with xx, yy, zz[, xy, xz, yz]")
-    extra = sorted(set(inertia_raw) - set(INERTIA_KEYS))
-    if extra:
-        raise r.fail(f"{where}.inertia.{extra[0]}", inertia_raw[extra[0]], "unknown inertia entry")
-    inertia = {}
-    for key in INERTIA_KEYS:
-        if key in ("xx", "yy", "zz"):
-            value = r.get(inertia_raw, key, f"{where}.inertia.{key}")
-        else:
-            value = inertia_raw.get(key, 0)
-        inertia[key] = r.expr(value, f"{where}.inertia.{key}")
-    check_inertia(r, f"{where}.inertia", inertia_raw, {k: r.number(v) for k, v in inertia.items()})
+    inertia = read_inertia(r, raw, f"{where}.inertia")
     return Link(
-        name=str(name),
+        name=name,
         joint_origin=origin,
-        joint_rpy=tuple(float(v) for v in rpy),  # type: ignore[arg-type]
+        joint_rpy=rpy,
         joint_axis=tuple(float(v) for v in axis),  # type: ignore[arg-type]
         mass=mass,
         com=com,
         inertia=inertia,
+        joint_type=joint_type,
+        limits=limits,
     )
 
+
+def read_limits(r: FieldReader, joint: dict, where: str) -> JointLimits:
+    """``limits = { lower, upper, velocity, effort }``, any subset (as a URDF gives them)."""
+    raw = r.table(joint, "limits", where, JOINT_LIMIT_KEYS)
+    position = f"expected a finite number, |value| <= {MAX_JOINT_POSITION:g} (rad or m)"
+    lower = upper = velocity = effort = None
+    if "lower" in raw:
+        lower = r.real(raw, "lower", f"{where}.lower", -MAX_JOINT_POSITION, MAX_JOINT_POSITION, position)
+    if "upper" in raw:
+        upper = r.real(raw, "upper", f"{where}.upper", -MAX_JOINT_POSITION, MAX_JOINT_POSITION, position)
+    if lower is not None and upper is not None and lower > upper:
+        raise r.fail(where, raw, f"lower {lower:g} is above upper {upper:g}")
+    if "velocity" in raw:
+        velocity = r.real(
+            raw,
+            "velocity",
+            f"{where}.velocity",
+            0.0,
+            MAX_JOINT_VELOCITY,
+            f"expected 0 < velocity <= {MAX_JOINT_VELOCITY:g} (rad/s or m/s)",
+        )
+        if velocity == 0:
+            raise r.fail(
+                f"{where}.velocity", raw["velocity"], "expected 0 < velocity (a limit of 0 stops the joint)"
+            )
+    if "effort" in raw:
+        effort = r.real(
+            raw,
+            "effort",
+            f"{where}.effort",
+            0.0,
+            MAX_JOINT_EFFORT,
+            f"expected 0 < effort <= {MAX_JOINT_EFFORT:g} (N m or N)",
+        )
+        if effort == 0:
+            raise r.fail(
+                f"{where}.effort", raw["effort"], "expected 0 < effort (a limit of 0 stops the joint)"
+            )
+    return JointLimits(lower=lower, upper=upper, velocity=velocity, effort=effort)
+
+
+def check_moving_mass(r: FieldReader, links: list[Link]) -> None:
+    """Some link has mass, and every joint moves some mass or inertia: otherwise H has a zero row
+    (all masses zero gives H = 0, or a zero-gravity model with no weight at all)."""
+    masses = [r.number(link.mass) for link in links]
+    if not any(m > 0 for m in masses):
+        raise r.fail(
+            "links[].mass", masses, "every link has zero mass: at least one moving body must have mass > 0"
+        )
+    carried = 0.0
+    for i in reversed(range(len(links))):
+        carried += masses[i] + sum(r.number(links[i].inertia[k]) for k in ("xx", "yy", "zz"))
+        if carried <= 0:
+            raise r.fail(
+                f"links[{i}].mass",
+                masses[i],
+                f"joint {links[i].name!r} moves no mass and no inertia: H would be singular",
+            )

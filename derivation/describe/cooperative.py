@@ -15,7 +15,6 @@ decided by the derivation (``cooperative.py``), which needs the arms' kinematics
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,16 +23,32 @@ import numpy as np
 import sympy as sp
 
 from .arm import ArmDescription, load_arm
+from .expressions import ExpressionError, parse_expression
 from .fields import (
     DescriptionError,
     FieldReader,
     Parameterization,
-    check_inertia,
+    exact_number,
+    is_number,
+    quantity_entries,
+    read_inertia,
     read_param_sets,
     read_parameterization,
-    read_toml,
 )
+from .files import read_toml, referenced_file
 from .rotations import rot_axis
+from .schema import (
+    ARM_ENTRY_KEYS,
+    COOPERATIVE_KEYS,
+    FRICTION_KEYS,
+    GRASP_KEYS,
+    MAX_ANGLE,
+    MAX_ARMS,
+    MAX_FRICTION,
+    MAX_GRAVITY,
+    OBJECT_KEYS,
+    POSE_KEYS,
+)
 
 GRASP_KINDS = {"rigid": 6, "point": 3}  # constraint equations per grasp
 MOTIONS = {"free": 6, "translation": 3}  # coordinates of the object's pose
@@ -105,23 +120,26 @@ def load_cooperative(path: str | Path) -> CooperativeDescription:
 
 
 def _angle(r: FieldReader, value: Any, where: str) -> sp.Expr:
-    """An angle in radians: a number, or an expression such as "pi" or "pi/2" (kept exact)."""
+    """An angle in radians: a number, or an expression such as "pi" or "pi/2" (kept exact), by the
+    grammar of expressions.py with no quantities."""
     if isinstance(value, str):
         try:
-            e = sp.parse_expr(value, local_dict={"pi": sp.pi}, evaluate=True)
-        except Exception as exc:  # sympy raises many types for bad syntax
-            raise r.fail(where, value, f"not an angle expression ({exc.__class__.__name__})") from None
-        if e.free_symbols or not e.is_real:
-            raise r.fail(where, value, "expected a number of radians or an expression of pi")
-        return e
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            e = parse_expression(value, {})
+        except ExpressionError as exc:
+            raise r.fail(where, value, f"not an angle expression: {exc}") from None
+    elif is_number(value):
+        e = exact_number(float(value)) if isinstance(value, float) else sp.Integer(value)
+    else:
         raise r.fail(where, value, "expected a number of radians or an expression of pi")
-    return sp.Rational(repr(float(value))) if isinstance(value, float) else sp.Integer(value)
+    if not abs(float(e)) <= MAX_ANGLE:
+        raise r.fail(where, value, f"out of range: expected |angle| <= {MAX_ANGLE:.4f} rad (two turns)")
+    return e
 
 
 def _pose(r: FieldReader, table: Any, where: str) -> tuple[sp.Matrix, tuple[sp.Expr, sp.Expr, sp.Expr]]:
     if not isinstance(table, dict):
         raise r.fail(where, table, "expected a table with origin and rpy")
+    r.keys(table, where, POSE_KEYS)
     origin = sp.Matrix(r.vec3(table, "origin", f"{where}.origin"))
     rpy = table.get("rpy", [0, 0, 0])
     if not isinstance(rpy, list) or len(rpy) != 3:
@@ -136,7 +154,7 @@ def _rotation(rpy: tuple[sp.Expr, sp.Expr, sp.Expr]) -> sp.Matrix:
 
 
 def _merge_quantities(
-    path: Path, own: dict[str, Any], arms: list[ArmPlacement]
+    path: Path, own: Any, arms: list[ArmPlacement]
 ) -> tuple[dict[str, sp.Symbol], dict[sp.Symbol, sp.Rational]]:
     """Arms loaded from the same file share their quantities (identical arms share parameters);
     a name given two different values is an error, not a silent pick."""
@@ -153,35 +171,36 @@ def _merge_quantities(
             symbols[sym.name] = sym
             values[sym] = val
             origin[sym.name] = arm.file
-    if not isinstance(own, dict):
-        raise DescriptionError(f"{path}: field 'quantities' = {own!r}: expected a table")
-    for key, value in own.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise DescriptionError(f"{path}: field 'quantities.{key}' = {value!r}: expected a finite number")
+    for key, value in quantity_entries(path, own):
         if key in symbols:
             raise DescriptionError(
-                f"{path}: field 'quantities.{key}' = {value!r}: the name is already a quantity of "
+                f"{path}: field 'quantities.{key}' = {float(value)!r}: the name is already a quantity of "
                 f"{origin[key]}"
             )
         sym = sp.Symbol(key, real=True)
         symbols[key] = sym
-        values[sym] = sp.Integer(value) if isinstance(value, int) else sp.Rational(repr(value))
+        values[sym] = value
     return symbols, values
 
 
 def parse_cooperative(data: dict, path: Path, sha256: str = "") -> CooperativeDescription:
     r0 = FieldReader(path, {}, {})
+    r0.keys(data, "", COOPERATIVE_KEYS)
     kind = data.get("kind")
     if kind != "cooperative":
         raise r0.fail("kind", kind, "expected 'cooperative'")
-    name = r0.get(data, "name", "name")
-    if not isinstance(name, str) or not name:
-        raise r0.fail("name", name, "expected a non-empty string")
-    gravity = r0.get(data, "gravity", "gravity")
-    if isinstance(gravity, bool) or not isinstance(gravity, (int, float)) or not gravity >= 0:
-        raise r0.fail("gravity", gravity, "expected the magnitude of g along -z, a number >= 0")
+    name = r0.name(data, "name", "name", system=True)
+    title = r0.title(data, name)
+    gravity = r0.real(
+        data,
+        "gravity",
+        "gravity",
+        0.0,
+        MAX_GRAVITY,
+        f"expected the magnitude of g along -z, a number >= 0 and <= {MAX_GRAVITY:g} (m/s^2)",
+    )
 
-    arms = _arms(r0, data, path, float(gravity))
+    arms = _arms(r0, data, path, gravity)
     symbols, values = _merge_quantities(path, data.get("quantities", {}), arms)
     r = FieldReader(path, symbols, values)
     obj = _object(r, data)
@@ -192,15 +211,16 @@ def parse_cooperative(data: dict, path: Path, sha256: str = "") -> CooperativeDe
     param_sets = read_param_sets(r, data.get("param_sets", {}), len(param.names))
     mu = None
     if "friction" in data:
-        mu = r.get(data["friction"], "mu", "friction.mu")
-        if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not 0 < mu < math.inf:
-            raise r.fail("friction.mu", mu, "expected a friction coefficient > 0")
-        mu = float(mu)
+        friction = r.table(data, "friction", "friction", FRICTION_KEYS)
+        why = f"expected a friction coefficient > 0 and <= {MAX_FRICTION:g}"
+        mu = r.real(friction, "mu", "friction.mu", 0.0, MAX_FRICTION, why)
+        if mu == 0:
+            raise r.fail("friction.mu", friction["mu"], "expected a friction coefficient > 0")
     return CooperativeDescription(
         path=path,
         name=name,
-        title=str(data.get("title", name)),
-        gravity=float(gravity),
+        title=title,
+        gravity=gravity,
         quantities=values,
         symbols=symbols,
         arms=arms,
@@ -214,21 +234,13 @@ def parse_cooperative(data: dict, path: Path, sha256: str = "") -> CooperativeDe
 
 
 def _arms(r: FieldReader, data: dict, path: Path, gravity: float) -> list[ArmPlacement]:
-    raw = r.get(data, "arms", "arms")
-    if not isinstance(raw, list) or not raw:
-        raise r.fail("arms", raw, "expected a non-empty array of tables")
     arms = []
-    for i, entry in enumerate(raw):
+    for i, entry in enumerate(r.tables(data, "arms", "arms", MAX_ARMS)):
         where = f"arms[{i}]"
-        if not isinstance(entry, dict):
-            raise r.fail(where, entry, "expected a table")
-        arm_name = r.get(entry, "name", f"{where}.name")
-        if not isinstance(arm_name, str) or not arm_name:
-            raise r.fail(f"{where}.name", arm_name, "expected a non-empty string")
+        r.keys(entry, where, ARM_ENTRY_KEYS)
+        arm_name = r.name(entry, "name", f"{where}.name")
         file = r.get(entry, "description", f"{where}.description")
-        if not isinstance(file, str) or not (path.parent / file).is_file():
-            raise r.fail(f"{where}.description", file, f"no such file next to {path.name}")
-        desc = load_arm(path.parent / file)
+        desc = load_arm(referenced_file(r, path, file, f"{where}.description"))
         if abs(desc.gravity - gravity) > 0:
             raise r.fail(f"{where}.description", file, f"its gravity {desc.gravity} differs from {gravity}")
         origin, rpy = _pose(FieldReader(path, {}, {}), r.get(entry, "base", f"{where}.base"), f"{where}.base")
@@ -245,45 +257,24 @@ def _arms(r: FieldReader, data: dict, path: Path, gravity: float) -> list[ArmPla
 
 
 def _object(r: FieldReader, data: dict) -> ObjectSpec:
-    raw = r.get(data, "object", "object")
-    if not isinstance(raw, dict):
-        raise r.fail("object", raw, "expected a table")
-    mass = r.expr(r.get(raw, "mass", "object.mass"), "object.mass")
-    if not r.number(mass) > 0:
-        raise r.fail("object.mass", raw["mass"], f"mass must be > 0 (evaluates to {r.number(mass)})")
+    raw = r.table(data, "object", "object", OBJECT_KEYS)
+    mass = r.mass(raw, "object.mass", positive=True)
     com = sp.Matrix(r.vec3(raw, "com", "object.com"))
-    inertia_raw = r.get(raw, "inertia", "object.inertia")
-    if not isinstance(inertia_raw, dict):
-        raise r.fail("object.inertia", inertia_raw, "expected a table with xx, yy, zz[, xy, xz, yz]")
-    extra = sorted(set(inertia_raw) - {"xx", "yy", "zz", "xy", "xz", "yz"})
-    if extra:
-        raise r.fail(f"object.inertia.{extra[0]}", inertia_raw[extra[0]], "unknown inertia entry")
-    inertia = {}
-    for key in ("xx", "yy", "zz", "xy", "xz", "yz"):
-        value = (
-            r.get(inertia_raw, key, f"object.inertia.{key}")
-            if key in ("xx", "yy", "zz")
-            else inertia_raw.get(key, 0)
-        )
-        inertia[key] = r.expr(value, f"object.inertia.{key}")
-    check_inertia(r, "object.inertia", inertia_raw, {k: r.number(v) for k, v in inertia.items()})
+    inertia = read_inertia(r, raw, "object.inertia")
     motion = raw.get("motion", "free")
-    if motion not in MOTIONS:
+    if not isinstance(motion, str) or motion not in MOTIONS:
         raise r.fail("object.motion", motion, f"expected one of {sorted(MOTIONS)}")
     origin, rpy = _pose(r, r.get(raw, "nominal", "object.nominal"), "object.nominal")
     return ObjectSpec(mass=mass, com=com, inertia=inertia, motion=motion, origin=origin, R=_rotation(rpy))
 
 
 def _grasps(r: FieldReader, data: dict, arms: list[ArmPlacement]) -> list[Grasp]:
-    raw = r.get(data, "grasps", "grasps")
-    if not isinstance(raw, list) or not raw:
-        raise r.fail("grasps", raw, "expected a non-empty array of tables")
+    raw = r.tables(data, "grasps", "grasps", MAX_ARMS)
     names = [a.name for a in arms]
     by_arm: dict[int, Grasp] = {}
     for i, entry in enumerate(raw):
         where = f"grasps[{i}]"
-        if not isinstance(entry, dict):
-            raise r.fail(where, entry, "expected a table")
+        r.keys(entry, where, GRASP_KEYS)
         arm = r.get(entry, "arm", f"{where}.arm")
         if arm not in names:
             raise r.fail(f"{where}.arm", arm, f"no such arm (arms are {names})")
@@ -291,7 +282,7 @@ def _grasps(r: FieldReader, data: dict, arms: list[ArmPlacement]) -> list[Grasp]
         if k in by_arm:
             raise r.fail(f"{where}.arm", arm, "this arm already has a grasp")
         kind = r.get(entry, "type", f"{where}.type")
-        if kind not in GRASP_KINDS:
+        if not isinstance(kind, str) or kind not in GRASP_KINDS:
             raise r.fail(f"{where}.type", kind, f"expected one of {sorted(GRASP_KINDS)}")
         by_arm[k] = Grasp(arm=k, kind=kind, at=sp.Matrix(r.vec3(entry, "at", f"{where}.at")))
     free = [names[k] for k in range(len(arms)) if k not in by_arm]
