@@ -14,7 +14,6 @@ import shutil
 import sys
 import tempfile
 import time
-import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from .derive.closed_chain import derive_cooperative
 from .derive.system import DerivedSystem, derive_arm
 from .describe.arm import load_arm
 from .describe.fields import DescriptionError
+from .describe.files import description_kind
 from .emit.c import render as emit_c
 from .emit.casadi import functions as emit_casadi
 from .paper import errata
@@ -49,23 +49,15 @@ def _relative(path: Path) -> str:
 def derive(path: Path, derived: dict[str, DerivedSystem]) -> DerivedSystem:
     """Derive one description; ``derived`` holds the systems derived so far (cooperative systems
     reuse their arms)."""
-    with path.open("rb") as fh:
-        kind = tomllib.load(fh).get("kind", "arm")
-    if kind == "arm":
+    if description_kind(path) == "arm":
         return derive_arm(load_arm(path), _relative(path))
-    if kind == "cooperative":
-        return derive_cooperative(path, _relative(path), derived)
-    raise DescriptionError(f"{path}: field 'kind' = {kind!r}: expected 'arm' or 'cooperative'")
+    return derive_cooperative(path, _relative(path), derived)
 
 
 def _ordered(paths: list[Path]) -> list[Path]:
     """Arms before the cooperative systems that use them."""
 
-    def kind(p: Path) -> str:
-        with p.open("rb") as fh:
-            return tomllib.load(fh).get("kind", "arm")
-
-    return sorted(paths, key=lambda p: (kind(p) != "arm", p.name))
+    return sorted(paths, key=lambda p: (description_kind(p) != "arm", p.name))
 
 
 def write_system(sys_: DerivedSystem, folder: Path) -> dict:
