@@ -170,6 +170,8 @@ def read_link(r: FieldReader, i: int, raw: dict) -> Link:
     axis_raw = r.get(joint, "axis", f"{where}.joint.axis")
     if not three_finite_numbers(axis_raw):
         raise r.fail(f"{where}.joint.axis", axis_raw, "expected 3 finite numbers")
+    if any(abs(v) > 1 + 1e-9 for v in axis_raw):  # also keeps the norm below from overflowing
+        raise r.fail(f"{where}.joint.axis", axis_raw, "the joint axis must be a unit vector")
     axis = np.asarray(axis_raw, dtype=float)
     if np.linalg.norm(axis) < 1e-12:
         raise r.fail(f"{where}.joint.axis", axis_raw, "the joint axis must not be zero")

@@ -9,6 +9,7 @@ a value too long to show is cut.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -56,9 +57,21 @@ def shown(value: Any) -> str:
     return text if len(text) <= MAX_SHOWN else text[: MAX_SHOWN - 3] + "..."
 
 
+def field_name(where: str) -> str:
+    """A dotted field name as shown: a key holding a newline or other control character is
+    escaped, so the message stays one line; an overlong key is cut."""
+    if not where.isprintable():
+        where = where.encode("unicode_escape").decode("ascii")
+    return where if len(where) <= MAX_SHOWN else where[: MAX_SHOWN - 3] + "..."
+
+
 def is_number(value: Any) -> bool:
-    """A TOML integer or float (not a boolean), finite."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    """A TOML integer or float (not a boolean), finite (an integer too large for a float is not)."""
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, int):
+        return abs(value) <= sys.float_info.max
+    return isinstance(value, float) and math.isfinite(value)
 
 
 def exact_number(value: int | float) -> sp.Expr:
@@ -78,13 +91,13 @@ class FieldReader:
         self.values = values
 
     def fail(self, where: str, value: Any, why: str) -> DescriptionError:
-        return DescriptionError(f"{self.path}: field '{where}' = {shown(value)}: {why}")
+        return DescriptionError(f"{self.path}: field '{field_name(where)}' = {shown(value)}: {why}")
 
     def get(self, table: dict, key: str, where: str, default: Any = _MISSING) -> Any:
         if isinstance(table, dict) and key in table:
             return table[key]
         if default is _MISSING:
-            raise DescriptionError(f"{self.path}: field '{where}' is missing")
+            raise DescriptionError(f"{self.path}: field '{field_name(where)}' is missing")
         return default
 
     def keys(self, table: dict, where: str, allowed: tuple[str, ...]) -> None:
@@ -146,7 +159,7 @@ class FieldReader:
         if isinstance(value, bool):
             raise self.fail(where, value, "expected a number or a quantity name")
         if isinstance(value, (int, float)):
-            if not math.isfinite(value):
+            if not is_number(value):
                 raise self.fail(where, value, "must be finite")
             if abs(value) > MAX_PARAMETER_VALUE:
                 raise self.fail(where, value, f"beyond +-{MAX_PARAMETER_VALUE:g}")

@@ -88,7 +88,7 @@ def unknown_key(table: dict, allowed: tuple[str, ...]) -> tuple[str, str] | None
         lowered = {a.lower(): a for a in allowed}
         near = [lowered[shown.lower()]] if shown.lower() in lowered else []
         near = near or difflib.get_close_matches(shown, allowed, n=1, cutoff=0.6)
-        hint = f"did you mean '{near[0]}'? " if near else ""
+        hint = f"; did you mean '{near[0]}'?" if near else ""
         listed = ", ".join(allowed[:12]) + (", ..." if len(allowed) > 12 else "")
-        return shown, f"unknown key; {hint}(allowed: {listed})"
+        return shown, f"unknown key{hint} (allowed: {listed})"
     return None
