@@ -205,3 +205,273 @@ def test_general_arm_has_what_it_claims():
         assert np.linalg.norm(np.cross(com, axis)) > 0.01
     assert any(any(v != 0 for v in link.joint_rpy) for link in desc.links)
     assert any(np.count_nonzero(link.joint_axis) == 3 for link in desc.links)
+
+
+# --- what the shipped descriptions parse to ------------------------------------------------------
+def test_parameter_expressions_parse_to_the_polynomials_written() -> None:
+    """Each [parameters] expression is the sympy polynomial it spells, built here by hand."""
+    import sympy as sp
+
+    s = {n: sp.Symbol(n, real=True) for n in "m1 m2 m3 l1 l2 lc1 lc2 lc3 I1 I2 I3 Id".split()}
+    desc = load_arm(MODELS / "paper-arm.toml")
+    assert desc.parameterization.names == [f"pi{k}" for k in range(1, 9)]
+    assert desc.parameterization.expressions == [
+        s["Id"],
+        s["m2"] * s["lc2"] ** 2 + s["I2"],
+        s["m3"] * s["l2"] ** 2,
+        s["m3"] * s["l2"] * s["lc3"],
+        s["m3"] * s["lc3"] ** 2 + s["I3"],
+        s["m2"] * s["lc2"],
+        s["m3"] * s["l2"],
+        s["m3"] * s["lc3"],
+    ]
+    planar = load_arm(MODELS / "planar-2link.toml")
+    theta1 = s["m1"] * s["lc1"] ** 2 + s["m2"] * (s["l1"] ** 2 + s["lc2"] ** 2) + s["I1"] + s["I2"]
+    assert planar.parameterization.expressions[0] == theta1
+
+
+def test_cooperative_angles_and_factors_are_exact() -> None:
+    import sympy as sp
+    from coopgen_derive.describe.cooperative import load_cooperative
+
+    facing = load_cooperative(MODELS / "facing.toml")
+    assert [arm.yaw for arm in facing.arms] == [0, sp.pi]
+    paper = load_cooperative(MODELS / "paper.toml")
+    m2, lc2, I2 = sp.symbols("m2 lc2 I2", real=True)
+    assert paper.parameterization.expressions[1] == 2 * m2 * lc2**2 + 2 * I2
+    assert paper.obj.motion == "translation" and paper.friction_mu == 0.15
+
+
+# --- the keys a URDF import writes -----------------------------------------------------------
+def test_joint_type_limits_and_tool_rpy_are_read(tmp_path):
+    from coopgen_derive.describe.arm import JointLimits
+
+    text = BASE.replace(
+        LINK3_AXIS,
+        'joint = { origin = ["l2", 0, 0], axis = [0, -1, 0], type = "prismatic", '
+        "limits = { lower = -0.5, upper = 0.25, velocity = 2.0, effort = 150 } }",
+    ).replace('point = ["l3", 0, 0]', 'point = ["l3", 0, 0]\nrpy = [0.1, -0.2, 3.0]')
+    text = text.replace(
+        'joint = { origin = [0, 0, "d1"], axis = [0, -1, 0] }',
+        'joint = { origin = [0, 0, "d1"], axis = [0, -1, 0], limits = { effort = 87 } }',
+    )
+    path = tmp_path / "urdf-keys.toml"
+    path.write_text(text)
+    desc = load_arm(path)
+    assert [link.joint_type for link in desc.links] == ["revolute", "revolute", "prismatic"]
+    assert desc.links[0].limits is None
+    assert desc.links[1].limits == JointLimits(effort=87.0)
+    assert desc.links[2].limits == JointLimits(lower=-0.5, upper=0.25, velocity=2.0, effort=150.0)
+    assert desc.tool_rpy == (0.1, -0.2, 3.0)
+    assert load_arm(MODELS / "paper-arm.toml").tool_rpy == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    "limits, field, why",
+    [
+        ("{ lower = 1, upper = 0 }", "links[2].joint.limits", "lower 1 is above upper 0"),
+        ("{ velocity = -1 }", "links[2].joint.limits.velocity", "0 < velocity"),
+        ("{ effort = 0 }", "links[2].joint.limits.effort", "0 < effort"),
+        ("{ effort = inf }", "links[2].joint.limits.effort", "0 < effort"),
+        ('{ lower = "a" }', "links[2].joint.limits.lower", "finite number"),
+        ("{ upper = 1e3 }", "links[2].joint.limits.upper", "|value| <= 100"),
+        ("{ Lower = 1 }", "links[2].joint.limits.Lower", "did you mean 'lower'?"),
+        ("[1, 2]", "links[2].joint.limits", "expected a table"),
+    ],
+)
+def test_bad_joint_limits_are_rejected(limits, field, why, tmp_path):
+    path = _edited(
+        tmp_path, LINK3_AXIS, f'joint = {{ origin = ["l2", 0, 0], axis = [0, -1, 0], limits = {limits} }}'
+    )
+    with pytest.raises(DescriptionError) as err:
+        load_arm(path)
+    assert str(err.value).startswith(f"{path}: field '{field}' "), str(err.value)
+    assert why in str(err.value), str(err.value)
+
+
+# --- the bounds, at their edges ------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "old, inside, outside, field",
+    [
+        ('mass = "m3"', "mass = 1e5", "mass = 100000.5", "links[2].mass"),
+        ('com = ["lc3", 0, 0]', "com = [100, 0, 0]", "com = [100.001, 0, 0]", "links[2].com[0]"),
+        ('point = ["l3", 0, 0]', "point = [-100, 0, 0]", "point = [-100.001, 0, 0]", "tool.point[0]"),
+        ("gravity = 9.81", "gravity = 100", "gravity = 100.01", "gravity"),
+        ("l3 = 0.3 ", "l3 = 0.3\nspare = -1e6\n", "l3 = 0.3\nspare = -1.0001e6\n", "quantities.spare"),
+        (
+            LINK3_AXIS,
+            LINK3_AXIS.replace("axis", "rpy = [12.56, 0, 0], axis"),
+            LINK3_AXIS.replace("axis", "rpy = [12.57, 0, 0], axis"),
+            "links[2].joint.rpy",
+        ),
+    ],
+)
+def test_bounds_accept_their_edge_and_reject_beyond(old, inside, outside, field, tmp_path):
+    load_arm(_edited(tmp_path, old, inside))
+    with pytest.raises(DescriptionError) as err:
+        load_arm(_edited(tmp_path, old, outside))
+    message = str(err.value)
+    assert f"field '{field}' = " in message, message
+    assert "out of range" in message or (field == "gravity" and "<= 100 (m/s^2)" in message), message
+
+
+# --- the expression grammar --------------------------------------------------------------------
+def test_the_grammar_builds_exact_sympy_expressions():
+    import sympy as sp
+    from coopgen_derive.describe.expressions import parse_expression
+
+    m, L = sp.symbols("m l", real=True)
+    q = {m: sp.Integer(2), L: sp.Rational(2, 5)}
+    cases = {
+        "m*l**2/12": m * L**2 / 12,
+        "-m + +l": -m + L,
+        "0.15*m": sp.Rational(3, 20) * m,
+        "1.5e-3": sp.Rational(3, 2000),
+        "sqrt(m)*l**(1/2)": sp.sqrt(m) * sp.sqrt(L),
+        "l**-8": L**-8,
+        "sin(l) + cos(pi/2) + tan(l) + atan2(l, m)": sp.sin(L) + sp.tan(L) + sp.atan2(L, m),
+        "2*(m*l**2 + m)": 2 * m * L**2 + 2 * m,
+        "(m + l)**4": (m + L) ** 4,
+    }
+    for text, expected in cases.items():
+        assert parse_expression(text, q) == expected, text
+
+
+@pytest.mark.parametrize(
+    "text, why",
+    [
+        ("l**8", None),
+        ("l**9", "exponent 9 not allowed"),
+        ("l**-8", None),
+        ("l**(1/3)", "exponent 1/3 not allowed"),
+        ("l**0.5", None),
+        ("(l**4)**4", None),
+        ("(l**4)**4*l", "degree 17, more than 16"),
+        ("(m + l + 1)**3 + (m + l)**3", None),  # 10 + 4 terms
+        ("(m + l + 1 + m*l)**3", None),  # 20 terms
+        ("(m + l + 1 + m*l + 2*m)**3", "35 terms multiplied out, more than 32"),
+        ("m" + " " * 255, None),
+        ("m" + " " * 256, "longer than 256 characters"),
+        ("1e12 * 1", None),
+        ("1e12 * 1.5", "beyond +-1e+12"),
+        ("m/(m - 2)", "division by zero"),
+        ("sqrt(l - 1)", "square root of a negative value"),
+        ("(l - 1)**0.5", "square root of a negative value"),
+        ("atan2(0, 0)", "not a finite real number"),
+        ("0.1234567890123456789012345678901234567890", "bits as an exact fraction"),
+        ("sin", "sin is a function"),
+        ("cos(l, m)", "cos takes 1 argument"),
+        ("x", "unknown quantity x"),
+        ("m > l", "comparisons not allowed"),
+        ("m and l", "and/or not allowed"),
+        ("{m: l}", "dicts not allowed"),
+        ("(m, l)", "tuples not allowed"),
+        ("m @ l", "operator MatMult not allowed"),
+        ("m % l", "operator Mod not allowed"),
+        ("~m", "'~m' not allowed"),
+        ("1_000", "not a decimal number"),
+        ("0b11", "not a decimal number"),
+        ("1j", "not a decimal number"),
+        ("b'1'", "not a decimal number"),
+        ("(m", "'(' was never closed"),
+        ("", "empty"),
+    ],
+)
+def test_the_grammar_limits(text, why):
+    import sympy as sp
+    from coopgen_derive.describe.expressions import ExpressionError, parse_expression
+
+    m, L = sp.symbols("m l", real=True)
+    q = {m: sp.Integer(2), L: sp.Rational(2, 5)}
+    if why is None:
+        parse_expression(text, q)
+        return
+    with pytest.raises(ExpressionError) as err:
+        parse_expression(text, q)
+    assert why in str(err.value), str(err.value)
+
+
+def test_the_grammar_never_evaluates():
+    """No sympy.parse_expr or eval is left in the derivation's description reading."""
+    import re
+
+    derivation = Path(__file__).resolve().parent.parent / "derivation"
+    evaluating = re.compile(r"\bparse_expr\(|\beval\(|\bexec\(")
+    assert [p for p in derivation.rglob("*.py") if evaluating.search(p.read_text())] == []
+    # and the description readers do not sympify (which parses a string by eval) at all
+    assert [p for p in (derivation / "describe").glob("*.py") if "sympify" in p.read_text()] == []
+
+
+# --- names ----------------------------------------------------------------------------------
+def test_the_names_pattern():
+    from coopgen_derive.describe.names import name_problem, quantity_problem
+
+    for ok in ("paper-arm", "general-3dof", "planar-2link", "a" * 64, "x_1-y"):
+        assert name_problem(ok, system=True) is None, ok
+    for bad in ("Paper", "-a", "a" * 65, "a.b", "a/b", "a b", "1a", "a\n", "a*/", "", 3):
+        assert name_problem(bad, system=True) is not None, bad
+    for ok in ("m_o", "Ix", "lc3", "theta1", "A", "q", "qd", "pi1", "m1"):
+        assert quantity_problem(ok) is None, ok
+    for reserved in ("q1", "qd2", "v3", "a1", "pi_1", "m_2", "Izz_1", "pi", "sqrt", "lambda", "None"):
+        assert "reserved" in (quantity_problem(reserved) or ""), reserved
+
+
+# --- reading the file ---------------------------------------------------------------------------
+def _message(path) -> str:
+    with pytest.raises(DescriptionError) as err:
+        load_arm(path)
+    message = str(err.value)
+    assert message.startswith(f"{path}: ") and "\n" not in message, message
+    return message
+
+
+def test_file_errors_are_one_line_naming_the_file(tmp_path):
+    assert "no such file" in _message(tmp_path / "absent.toml")
+    assert "is a directory" in _message(tmp_path)
+    (tmp_path / "nul.toml").write_bytes(b"name = 'a'\x00")
+    assert "binary file" in _message(tmp_path / "nul.toml")
+    (tmp_path / "latin1.toml").write_bytes("title = 'Grübler'\n".encode("latin-1"))
+    assert "not UTF-8 text (byte 11, line 1)" in _message(tmp_path / "latin1.toml")
+    (tmp_path / "dup.toml").write_text("[tool]\nlink = 'a'\n[tool]\nlink = 'b'\n")
+    assert "not valid TOML: Cannot declare ('tool',) twice (at line 3, column 6)" in _message(
+        tmp_path / "dup.toml"
+    )
+    (tmp_path / "big.toml").write_bytes(b"# " + b"x" * (1 << 20) + b"\n")
+    assert "larger than 1048576 bytes" in _message(tmp_path / "big.toml")
+
+
+def test_a_fifo_is_not_opened(tmp_path):
+    import os
+
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    assert "not a regular file" in _message(fifo)  # opening it would block
+
+
+def test_an_unreadable_file_is_named(tmp_path):
+    import os
+
+    if os.geteuid() == 0:
+        pytest.skip("root reads every file")
+    path = tmp_path / "secret.toml"
+    path.write_text(BASE)
+    path.chmod(0)
+    assert "cannot read: Permission denied" in _message(path)
+
+
+def test_a_byte_order_mark_is_not_an_error(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + BASE.encode())
+    assert load_arm(path).n == 3
+
+
+def test_description_kind(tmp_path):
+    from coopgen_derive.describe.files import description_kind
+
+    assert description_kind(MODELS / "paper-arm.toml") == "arm"
+    assert description_kind(MODELS / "facing.toml") == "cooperative"
+    (tmp_path / "nokind.toml").write_text("name = 'x'\n")
+    assert description_kind(tmp_path / "nokind.toml") == "arm"
+    (tmp_path / "robot.toml").write_text("kind = 'robot'\n")
+    with pytest.raises(DescriptionError, match=r"robot\.toml: field 'kind' = 'robot': expected 'arm' or"):
+        description_kind(tmp_path / "robot.toml")

@@ -86,7 +86,9 @@ class ArmDescription:
         return len(self.links)
 
     def numeric(self, expr: sp.Expr) -> float:
-        return float(sp.sympify(expr).subs(self.quantities))
+        if isinstance(expr, sp.Basic):
+            return float(expr.subs(self.quantities))
+        return float(expr)
 
 
 def load_arm(path: str | Path) -> ArmDescription:

@@ -109,7 +109,9 @@ class CooperativeDescription:
         return DescriptionError(f"{self.path}: field '{where}' = {value!r}: {why}")
 
     def numeric(self, e: sp.Expr) -> float:
-        return float(sp.sympify(e).subs(self.quantities))
+        if isinstance(e, sp.Basic):
+            return float(e.subs(self.quantities))
+        return float(e)
 
 
 def load_cooperative(path: str | Path) -> CooperativeDescription:
