@@ -1,8 +1,8 @@
 """Bad description inputs and the one-line message each gets: the cases of
 tests/test_untrusted_descriptions.py and the table "Description files" of docs/errors.md.
 
-Run ``python tests/description_error_cases.py`` to rewrite that section of docs/errors.md from the
-cases (a test fails with a diff when the two differ).
+``python tests/errors_doc.py`` rewrites that section of docs/errors.md from the cases (a test fails
+with a diff when the two differ).
 
 A case edits a copy of a shipped description (``paper-arm.toml``, or the cooperative ``paper.toml``
 next to a copy of its arm), or writes raw bytes, and names the field the message must name (None
@@ -11,15 +11,13 @@ for errors of the file itself) and a fragment the message must contain.
 
 from __future__ import annotations
 
+import json
 import shutil
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "derivation" / "models"
-DOCS = ROOT / "docs" / "errors.md"
-SECTION = "## Description files"
 
 LINK3_JOINT = 'joint = { origin = ["l2", 0, 0], axis = [0, -1, 0] }'
 LINK3_INERTIA = 'inertia = { xx = 0, yy = "I3", zz = "I3" }'
@@ -378,70 +376,12 @@ def message_of(case: Case, folder: Path) -> tuple[Path, str]:
     raise AssertionError(f"{case.id}: accepted")
 
 
-def _cell(text: str) -> str:
-    return "`" + text.replace("\n", "\\n").replace("|", "\\|") + "`"
+def toml_string(text: str) -> str:
+    """A TOML basic string holding ``text`` exactly (JSON escapes are TOML escapes for these)."""
+    return json.dumps(text)
 
 
-def _change(case: Case) -> str:
-    if case.base == "bytes":
-        shown = case.raw if len(case.raw) <= 40 else case.raw[:20] + b"..." + case.raw[-10:]
-        return f"file bytes {_cell(repr(shown))}"
-    if case.base in ("missing", "directory"):
-        return {"missing": "a path that does not exist", "directory": "a directory"}[case.base]
-    edits = "; ".join(_cell(new.strip() or "(deleted)") for _, new in case.edits)
-    return f"{case.base}.toml with {edits}"
-
-
-def table(messages: dict[str, str]) -> str:
-    """The Markdown section: one row per case, the file's path written FILE."""
-    lines = [
-        SECTION,
-        "",
-        "Every error reading a description is one line, `FILE: field 'X' = VALUE: why` (or `FILE: why` for",
-        "the file itself). Each row is a case of `tests/test_untrusted_descriptions.py`; this section is",
-        "written by `python tests/description_error_cases.py` and a test keeps it equal to the cases.",
-        "",
-        "| case | input | message |",
-        "| --- | --- | --- |",
-    ]
-    for case in CASES:
-        lines.append(f"| {case.id} | {_change(case)} | {_cell(messages[case.id])} |")
-    return "\n".join(lines) + "\n"
-
-
-def rendered(folder: Path) -> str:
-    """The section as the cases give it now (each case written in its own subfolder)."""
-    messages = {}
-    for case in CASES:
-        sub = folder / case.id
-        sub.mkdir()
-        path, message = message_of(case, sub)
-        messages[case.id] = message.replace(str(path), "FILE")
-    return table(messages)
-
-
-def section_of(text: str) -> str:
-    """The "Description files" section of docs/errors.md ('' when absent)."""
-    start = text.find(SECTION)
-    if start < 0:
-        return ""
-    end = text.find("\n## ", start + len(SECTION))
-    return text[start : end + 1 if end >= 0 else len(text)]
-
-
-def write_docs(folder: Path) -> None:
-    current = DOCS.read_text() if DOCS.exists() else "# Errors\n\n"
-    old = section_of(current)
-    new = rendered(folder)
-    text = current.replace(old, new) if old else current.rstrip("\n") + "\n\n" + new
-    DOCS.parent.mkdir(exist_ok=True)
-    DOCS.write_text(text)
-
-
-if __name__ == "__main__":
-    import tempfile
-
-    sys.path.insert(0, str(ROOT))
-    with tempfile.TemporaryDirectory() as tmp:
-        write_docs(Path(tmp))
-    print(f"wrote {DOCS.relative_to(ROOT)}")
+def assert_one_line(message: str, path: Path) -> None:
+    """The documented form: the file first, then one line, never a traceback."""
+    assert message.startswith(f"{path}: "), message
+    assert "\n" not in message and "Traceback" not in message, message
