@@ -1,9 +1,11 @@
 """Read and validate a serial-arm description (TOML).
 
 The description is the only place that holds geometry and parameter values. A value may be a
-number, the name of an entry in ``[quantities]``, or an arithmetic expression of such names; named
-values stay symbolic in the derivation, so a parameterisation such as ``pi3 = m3*l2**2`` can be
-collected from the dynamics. Every error names the file, the field and the offending value.
+number, the name of an entry in ``[quantities]``, or an arithmetic expression of such names (by the
+grammar of expressions.py, never evaluated); named values stay symbolic in the derivation, so a
+parameterisation such as ``pi3 = m3*l2**2`` can be collected from the dynamics. The keys of every
+table are closed and the numbers bounded (schema.py), names are identifiers (names.py). Every error
+is one line naming the file, the field and the offending value.
 """
 
 from __future__ import annotations

@@ -106,7 +106,8 @@ class CooperativeDescription:
     sha256: str = ""
 
     def fail(self, where: str, value: Any, why: str) -> DescriptionError:
-        return DescriptionError(f"{self.path}: field '{where}' = {value!r}: {why}")
+        """An error of the derivation about this file, in the readers' one-line form."""
+        return FieldReader(self.path, {}, {}).fail(where, value, why)
 
     def numeric(self, e: sp.Expr) -> float:
         if isinstance(e, sp.Basic):
