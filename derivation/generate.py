@@ -17,7 +17,6 @@ import json
 import shutil
 import sys
 import time
-import tomllib
 from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
@@ -26,6 +25,7 @@ from .derive.closed_chain import derive_cooperative
 from .derive.system import DerivedSystem, derive_arm
 from .describe.arm import load_arm
 from .describe.fields import DescriptionError
+from .describe.files import description_kind, read_toml
 from .emit.c import render as emit_c
 from .emit.casadi import functions as emit_casadi
 from .output import Fault, install_folder, no_fault, recover, remove_folder, staging_folder, write_file
@@ -66,11 +66,7 @@ def display_name(path: Path) -> str:
 
 
 def kind_of(path: Path) -> str:
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh).get("kind", "arm")
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise DescriptionError(f"{path}: cannot read the description ({exc})") from None
+    return description_kind(path)
 
 
 def derive(path: Path, derived: dict[str, DerivedSystem]) -> DerivedSystem:
@@ -111,8 +107,7 @@ def inputs_digest(path: Path, derivation: str) -> str:
     h = hashlib.sha256(derivation.encode())
     h.update(path.read_bytes())
     if kind_of(path) == "cooperative":
-        with path.open("rb") as fh:
-            arms = tomllib.load(fh).get("arms", [])
+        arms = read_toml(path)[0].get("arms", [])
         for arm in arms if isinstance(arms, list) else []:
             file = arm.get("description") if isinstance(arm, dict) else None
             if isinstance(file, str) and (path.parent / file).is_file():
