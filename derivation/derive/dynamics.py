@@ -1,5 +1,6 @@
-"""Lagrangian dynamics of a serial chain: H from the kinetic energy, C from Christoffel symbols,
-G from the potential.
+"""Lagrangian dynamics of a serial chain of revolute and prismatic joints: H from the kinetic
+energy, C from Christoffel symbols, G from the potential. The joint kinds differ only in the body
+Jacobians and frames (kinematics.py); everything here holds for both.
 
 Each link enters through its ten standard inertial parameters about its own frame origin,
 (m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz) in Pinocchio's order, so H and the
