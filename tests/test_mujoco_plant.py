@@ -43,6 +43,8 @@ def robots_folder() -> Path:
 ARMS = {
     "ur5": ("ur_description/urdf/ur5_robot.urdf", {}),
     "panda": ("panda_description/urdf/panda.urdf", PANDA_LOCKS),
+    # hinges locked too, one of them in the middle of the chain
+    "ur5-locked": ("ur_description/urdf/ur5_robot.urdf", {"elbow_joint": -1.1, "wrist_3_joint": 0.7}),
 }
 
 
@@ -236,7 +238,8 @@ def test_run_logs_a_zero_order_hold_in_the_controllers_joint_order():
     assert np.array_equal(other.q[:, ::-1], log.q)
 
 
-def test_plant_rejects_bad_input():
+def test_plant_rejects_bad_input(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warnings to MUJOCO_LOG.TXT in the working folder
     m = mujoco_model_from_urdf(robots_folder() / ARMS["ur5"][0])
     with pytest.raises(ValueError, match="'nope' is not a hinge"):
         MujocoPlant(m, ["nope"])

@@ -124,8 +124,11 @@ class MujocoPlant:
         mujoco.mj_step(self.model, self.data)
         self.check_health()
 
-    def run(self, law: TorqueLaw, steps: int) -> PlantLog:
-        """``steps`` steps under tau_k = law(t_k, q_k, q'_k), from the current state. A law whose
+    def run(self, law: TorqueLaw, steps: int, *, forward: bool = False) -> PlantLog:
+        """``steps`` steps under tau_k = law(t_k, q_k, q'_k), from the current state. After mj_step
+        with RK4, ``data``'s derived quantities (poses, qfrc_bias, efc_force) are those of RK4's
+        last stage, not of the new state; ``forward=True`` runs mj_forward before each call of the
+        law so that a law reading ``self.data`` sees the state it is given. A law whose
         answer is not n numbers raises ValueError; a bad value (see :meth:`check_health`, run every
         CHECK_EVERY steps and at the end) raises FloatingPointError."""
         mujoco = import_mujoco()
@@ -140,6 +143,8 @@ class MujocoPlant:
             t[k], qpos[k], qvel[k] = d.time, d.qpos, d.qvel
             qk, qdk = qpos[k, iq], qvel[k, iv]  # fancy indexing copies: the law may keep them
             q[k], qd[k] = qk, qdk
+            if forward:
+                mujoco.mj_forward(m, d)
             out = law(t[k], qk, qdk)
             if np.shape(out) != (n,):
                 raise ValueError(f"law: expected {n} torques at t = {t[k]:.6g} s, got shape {np.shape(out)}")

@@ -9,7 +9,7 @@ What the importer would otherwise add, and what is done about it:
   joint range (a limit constraint), ``<limit effort>`` a clamp of the actuator force: all are reset
   (damping, frictionloss, armature, stiffness 0; no range, no force clamp), since Pinocchio's
   dynamics (crba, rnea, aba) use none of them;
-- ``<mimic>`` becomes a joint equality constraint in MuJoCo 3.3 and later: removed, so that every
+- ``<mimic>`` becomes a joint equality constraint (MuJoCo 4.1 does so): removed, so that every
   joint is independent, as in Pinocchio's buildModelFromUrdf (mimic=False, its default);
 - static bodies are kept as bodies (``fusestatic="false"``) so that every link, e.g. a tool frame,
   can be named; inertias are used as written (``balanceinertia="false"``,
@@ -104,12 +104,15 @@ def checked_locks(path: Path, locks: Mapping[str, float] | None, types: dict[str
 
 
 def lock_joint(spec: mujoco.MjSpec, name: str, value: float) -> None:
-    """Remove joint ``name`` and fix its child body where the joint at ``value`` would put it."""
+    """Remove joint ``name`` and fix its child body where the joint at ``value`` would put it. The
+    importer puts a URDF joint at its child body's origin, so a hinge only turns the frame."""
     mujoco = import_mujoco()
     joint = spec.joint(name)
     body = joint.parent
     axis = np.asarray(joint.axis, dtype=float)
     axis = axis / np.linalg.norm(axis)
+    if np.any(joint.pos):
+        raise ValueError(f"locks: joint {name!r} is not at its body's origin")
     pos, quat = np.array(body.pos, dtype=float), np.array(body.quat, dtype=float)
     quat /= np.linalg.norm(quat)
     frame = np.empty(9)
@@ -119,10 +122,6 @@ def lock_joint(spec: mujoco.MjSpec, name: str, value: float) -> None:
         turn, turned = np.empty(4), np.empty(4)
         mujoco.mju_axisAngle2Quat(turn, axis, value)
         mujoco.mju_mulQuat(turned, quat, turn)
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, turn)
-        anchor = np.asarray(joint.pos, dtype=float)  # 0 for a URDF joint; kept for generality
-        body.pos = pos + frame @ (anchor - rot.reshape(3, 3) @ anchor)
         body.quat = turned
     elif joint.type == mujoco.mjtJoint.mjJNT_SLIDE:
         body.pos = pos + frame @ (axis * value)
