@@ -178,18 +178,18 @@ def test_deriving_the_toml_is_deriving_the_urdf(tmp_path):
 
 
 def test_names_cannot_break_out_of_the_toml(tmp_path):
-    """A link name with a newline, quotes and a backslash (XML character references) is written as
-    a TOML string in values and comments alike."""
+    """A link name with a newline, quotes and a backslash (XML character references) becomes an
+    identifier, so the exported TOML reads back with no key the URDF did not have."""
     evil = "l2&#10;mass = 99 # &quot;\\"
     path = tmp_path / "names.urdf"
     path.write_text(robot(*two_joint_arm()).replace('"l2"', f'"{evil}"'))
     ours = load_urdf(path)
-    assert ours.links[1].name == 'l2\nmass = 99 # "\\'
+    assert ours.links[1].name == "l2_mass___99_____"
     toml = tmp_path / "names.toml"
     toml.write_text(description_to_toml(ours))
     back = load_arm(toml)
     assert [lk.name for lk in back.links] == [lk.name for lk in ours.links]
-    assert back.links[1].mass == ours.links[1].mass
+    assert back.links[1].mass == ours.links[1].mass != 99
 
 
 @pytest.mark.parametrize("name", ["paper-arm", "general-3dof", "planar-2link"])

@@ -138,13 +138,21 @@ CASES = {
         {},
         ["<robot> element has no name", "--name"],
     ),
-    "bad --name": (robot(*two_joint_arm()), {"name": "a/b"}, ["--name 'a/b' cannot name a system"]),
+    "bad --name": (robot(*two_joint_arm()), {"name": "a/b"}, ["--name 'a/b'", "not a valid name"]),
     "system name": (
-        robot(*two_joint_arm(), name="../escape"),
+        robot(*two_joint_arm(), name="../"),
         {},
-        ["the robot name '../escape' cannot name a system", "--name"],
+        ["the robot name '../' cannot name a system", "--name"],
     ),
 }
+
+
+def test_a_robot_name_becomes_a_plain_system_name(tmp_path):
+    """The URDF's robot name names a folder: whatever it holds, the system name has no path in it."""
+    for given, expected in (("UR5e", "ur5e"), ("my robot", "my_robot"), ("../escape", "r____escape")):
+        path = tmp_path / "arm.urdf"
+        path.write_text(robot(*two_joint_arm(), name=given))
+        assert load_urdf(path).name == expected
 
 
 @pytest.mark.parametrize("case", sorted(CASES))

@@ -53,3 +53,17 @@ def quantity_problem(value: object) -> str | None:
     if DERIVATION_SYMBOLS.fullmatch(value):
         return "the name is reserved: the derivation uses it (joint angles q1.., rates, pi_1.., m_1..)"
     return None
+
+
+def as_identifier(text: str, system: bool = False) -> str | None:
+    """``text`` made a valid name (for names that come from a file of another format, such as a
+    URDF's ``shoulder-link`` or ``UR5e``): other characters become ``_``, a system name is lower
+    case, a name that does not start with a letter gets a prefix. None when nothing is left."""
+    body = re.sub(r"[^A-Za-z0-9_-]" if system else r"[^A-Za-z0-9_]", "_", text.strip())
+    body = body.lower() if system else body
+    if not body.strip("_-"):
+        return None
+    if not body[0].isalpha():
+        body = ("r_" if system else "l_") + body
+    body = body[:MAX_NAME]
+    return body if (SYSTEM_NAME if system else NAME).fullmatch(body) else None

@@ -133,7 +133,7 @@ def _value(e: sp.Expr | float) -> str:
     """A number as a decimal when that is exact, otherwise the expression as a string."""
     if isinstance(e, (int, float)):
         return _number(e)
-    e = sp.sympify(e)
+    e = e if isinstance(e, sp.Basic) else sp.Float(e)  # never a string: no parsing here
     if e.is_number and exact(float(e)) == e:
         return _number(e)
     return _string(str(e))

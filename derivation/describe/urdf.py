@@ -24,7 +24,6 @@ decimal form (``0.089159`` -> 89159/1000000), so a TOML export reads back to the
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,12 +33,12 @@ import sympy as sp
 
 from .arm import ArmDescription, JointLimits, Link
 from .fields import FieldReader, read_parameterization
+from .names import as_identifier, name_problem
 from .rigid import Body, Placement, axis_rotation, cleaned, matrix_rpy, rpy_matrix
 from .rotations import exact
 from .urdf_read import MOVING, UrdfJoint, UrdfRobot, read_urdf
 
 GRAVITY = 9.81  # m/s^2 along -z of the base frame, as Pinocchio and the simulators take it
-SYSTEM_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
 @dataclass
@@ -85,6 +84,7 @@ def load_urdf(
     prefixes = [_prefix(robot, path_joints[: path_joints.index(moving[0])], locks)]
     prefixes += [frames[k][robot.joints[moving[k + 1]].parent] for k in range(len(moving) - 1)]
     links = [_link(robot, robot.joints[j], prefix, body) for j, prefix, body in zip(moving, prefixes, frames)]
+    _check_unique_names(robot, moving, links)
     _check_moves_inertia(robot, moving, links)
     tool = frames[-1][tip]
     system = _system_name(robot, name)
@@ -114,13 +114,26 @@ def _system_name(robot: UrdfRobot, name: str | None) -> str:
     """The robot's name unless ``name`` is given; it names folders and files, so it is plain."""
     if name is None and not robot.name:
         raise robot.fail("the <robot> element has no name: give the system one with --name")
-    system = name if name is not None else robot.name
-    if not SYSTEM_NAME.fullmatch(system):
-        flag = "--name" if name is not None else "the robot name"
-        raise robot.fail(
-            f"{flag} {system!r} cannot name a system (letters, digits, '_', '.', '-'); give --name"
-        )
+    if name is not None:
+        why = name_problem(name, system=True)
+        if why is not None:
+            raise robot.fail(f"--name {name!r}: {why}")
+        return name
+    system = as_identifier(robot.name, system=True)
+    if system is None:
+        raise robot.fail(f"the robot name {robot.name!r} cannot name a system: give one with --name")
     return system
+
+
+def _check_unique_names(robot: UrdfRobot, moving: list[str], links: list[Link]) -> None:
+    """Link names become identifiers (``shoulder-link`` -> ``shoulder_link``); two that meet are an
+    error, not a silent merge of their names."""
+    seen: dict[str, str] = {}
+    for joint, link in zip(moving, links):
+        original = robot.joints[joint].child
+        if link.name in seen:
+            raise robot.fail(f"links {seen[link.name]!r} and {original!r} both become the name {link.name!r}")
+        seen[link.name] = original
 
 
 def _check_locks(robot: UrdfRobot, locks: dict[str, float]) -> None:
@@ -277,7 +290,7 @@ def _link(robot: UrdfRobot, j: UrdfJoint, prefix: Placement, frames: dict[str, P
     keys = {"xx": (0, 0), "yy": (1, 1), "zz": (2, 2), "xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
     lim = j.limits
     return Link(
-        name=j.child,
+        name=as_identifier(j.child) or "link",
         joint_origin=_exact3(cleaned(placement.p)),
         joint_rpy=_rpy(placement, j.rpy),
         joint_axis=tuple(float(a) + 0.0 for a in cleaned(j.axis)),  # type: ignore[arg-type]
