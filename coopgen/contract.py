@@ -55,9 +55,12 @@ ARGS: dict[str, Arg] = _args(
     Arg("C", ("n", "n"), "kg m^2/s", "Coriolis/centrifugal matrix (Christoffel form)"),
     Arg("G", ("n",), "N m", "gravity torques"),
     Arg("Y", ("n", "p"), "N m per unit of pi_k", "regressor: Y[i*P + k] in C"),
-    Arg("p", (3,), "m", "tool point in the base frame"),
-    Arg("J", (3, "n"), "m/rad", "tool point Jacobian dp/dq"),
-    Arg("jdot_qd", (3,), "m/s^2", "J'(q, q') q'"),
+    Arg("p", (3,), "m", "origin of the tool frame (the tool point) in the base frame"),
+    Arg("R", (3, 3), "1", "rotation base <- tool frame"),
+    Arg("J", (6, "n"), "m/rad; 1", "tool frame Jacobian [v; w], base frame: linear velocity of p on top"),
+    Arg("jdot_qd", (6,), "m/s^2; rad/s^2", "J'(q, q') q' of the tool frame Jacobian"),
+    Arg("Jp", (3, "n"), "m/rad", "tool point Jacobian dp/dq (the top rows of J)"),
+    Arg("jpdot_qd", (3,), "m/s^2", "Jp'(q, q') q'"),
     Arg("q_arms", ("m",), "rad", "every arm's joints, arm after arm"),
     Arg("W", ("m", "n"), "1", "constraint map: q_arms' = W q'"),
     Arg("residual", (3,), "m", "the following arm's tool point minus its contact point"),
@@ -122,12 +125,25 @@ FUNCTIONS: dict[str, FunctionSpec] = {
             "q'' = H(q)^-1 (tau - C(q, q') q' - G(q)).",
         ),
         FunctionSpec("tool_position", "tool_position", ("q",), ("p",), "Tool point position."),
-        FunctionSpec("tool_jacobian", "tool_jacobian", ("q",), ("J",), "Tool point Jacobian."),
+        FunctionSpec("tool_pose", "tool_pose", ("q",), ("p", "R"), "Tool frame: position and rotation."),
+        FunctionSpec(
+            "tool_jacobian", "tool_jacobian", ("q",), ("J",), "Tool frame Jacobian, 6 x N: [v; w] = J q'."
+        ),
         FunctionSpec(
             "tool_jdot_qd",
             "tool_jdot_qd",
             ("q", "qd"),
             ("jdot_qd",),
+            "The velocity-product part of the tool frame's acceleration: [a; alpha] = J q'' + J' q'.",
+        ),
+        FunctionSpec(
+            "tool_point_jacobian", "tool_point_jacobian", ("q",), ("Jp",), "Tool point Jacobian, 3 x N."
+        ),
+        FunctionSpec(
+            "tool_point_jdot_qd",
+            "tool_point_jdot_qd",
+            ("q", "qd"),
+            ("jpdot_qd",),
             "The velocity-product part of the tool point's acceleration.",
         ),
         FunctionSpec(
@@ -180,4 +196,11 @@ FUNCTIONS: dict[str, FunctionSpec] = {
 
 # The joint-space dynamics every system has (and the C of every system carries).
 DYNAMICS = ("H", "C", "G", "Y", "inverse_dynamics", "forward_dynamics")
-KINEMATICS = ("tool_position", "tool_jacobian", "tool_jdot_qd")
+KINEMATICS = (
+    "tool_position",
+    "tool_pose",
+    "tool_jacobian",
+    "tool_jdot_qd",
+    "tool_point_jacobian",
+    "tool_point_jdot_qd",
+)

@@ -39,6 +39,7 @@ class PointKinematics:
     jacobian: Callable[[Array], Array]
     name: str = "the arm"
     branch: Branch | None = None
+    revolute: tuple[bool, ...] | None = None  # which joints are angles (wrapped); None: all
 
 
 def newton(kin: PointKinematics, p: Array, q0: Array, iterations: int = 60) -> tuple[Array, float]:
@@ -103,7 +104,8 @@ def solve_ik(kin: PointKinematics, p: Array, q0: Array | None = None) -> Array:
         closest = min(closest, res)
         if res > TOLERANCE * 10:
             continue
-        q = reference + _wrap(q - reference)
+        turns = np.ones(kin.n, bool) if kin.revolute is None else np.array(kin.revolute, bool)
+        q = np.where(turns, reference + _wrap(q - reference), q)
         key = (0 if _on_branch(kin, q) else 1, float(np.linalg.norm(q - reference)))
         if best is None or key < best[0]:
             best = (key, q)

@@ -10,6 +10,7 @@ finite: a bad argument is an :class:`~coopgen.errors.InputError`, a model withou
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,29 @@ from .schema import SystemInfo, read_system_info
 from .systems import MODEL_FILE, available_systems, find_system
 
 BACKENDS = ("casadi", "c")
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per joint: position range (rad or m), speed and effort bounds; +-inf where there is none."""
+
+    lower: Array
+    upper: Array
+    velocity: Array
+    effort: Array
+
+    @staticmethod
+    def of(info: SystemInfo) -> JointLimits:
+        def column(key: str, default: float) -> Array:
+            values = [getattr(j, key) for j in info.joints]
+            return np.array([default if v is None else v for v in values], dtype=float)
+
+        return JointLimits(
+            column("lower", -np.inf),
+            column("upper", np.inf),
+            column("velocity", np.inf),
+            column("effort", np.inf),
+        )
 
 
 def available_models() -> list[str]:
@@ -72,9 +96,10 @@ class Model:
         self._point = PointKinematics(
             self.n,
             self.tool_position,
-            self.tool_jacobian,
+            self.tool_point_jacobian,
             repr(self.name),
             Branch(branch.joint, branch.sign) if branch else None,
+            tuple(j.type == "revolute" for j in info.joints),
         )
 
     def __repr__(self) -> str:
@@ -96,8 +121,25 @@ class Model:
             return np.asarray(self.info.cooperative.arms[0].q_nominal, dtype=float)
         return np.zeros(self.n)
 
+    @property
+    def joint_names(self) -> list[str]:
+        return [j.name for j in self.info.joints]
+
+    @property
+    def joint_types(self) -> list[str]:
+        """ "revolute" or "prismatic" per joint."""
+        return [j.type for j in self.info.joints]
+
+    @property
+    def limits(self) -> JointLimits:
+        """The description's joint limits (position, velocity, effort; +-inf where none)."""
+        return JointLimits.of(self.info)
+
     # --- calling the contract's functions ----------------------------------------------------
     def _call(self, name: str, *args: Any) -> Array:
+        return self._call_all(name, *args)[0]
+
+    def _call_all(self, name: str, *args: Any) -> list[Array]:
         spec = FUNCTIONS[name]
         values = []
         for arg_name, x in zip(spec.inputs, args):
@@ -107,10 +149,15 @@ class Model:
                 values.append(as_array(x, ARGS[arg_name].size(self.sizes), arg_name))
         if self._closure_checked and spec.inputs[0] == "q" and name in _CLOSED_CHAIN:
             cooperative.check_closure(self, values[0])
-        out = self.backend.call(name, *values)
-        if not np.all(np.isfinite(out)):
-            raise EvaluationError(f"{name}: the result is not finite at {_describe(spec.inputs, values)}")
-        return out
+        outs = (
+            self.backend.call_all(name, *values)
+            if len(spec.outputs) > 1
+            else [self.backend.call(name, *values)]
+        )
+        for out in outs:
+            if not np.all(np.isfinite(out)):
+                raise EvaluationError(f"{name}: the result is not finite at {_describe(spec.inputs, values)}")
+        return outs
 
     # --- dynamics ----------------------------------------------------------------------------
     def H(self, q: ArrayLike, pi: ArrayLike | None = None) -> Array:
@@ -144,16 +191,30 @@ class Model:
 
     # --- kinematics --------------------------------------------------------------------------
     def tool_position(self, q: ArrayLike) -> Array:
-        """Tool point in the base frame, metres."""
+        """The tool point (the tool frame's origin) in the base frame, metres."""
         return self._call("tool_position", q)
 
+    def tool_pose(self, q: ArrayLike) -> tuple[Array, Array]:
+        """The tool frame: its origin p (3, metres) and rotation R (3 x 3, base <- tool)."""
+        p, R = self._call_all("tool_pose", q)
+        return p, R
+
     def tool_jacobian(self, q: ArrayLike) -> Array:
-        """d(tool position)/dq, 3 x n."""
+        """The tool frame's Jacobian, 6 x n, in the base frame: [v; w] = J q', the linear
+        velocity of the tool point on top, the angular velocity below."""
         return self._call("tool_jacobian", q)
 
     def tool_jdot_qd(self, q: ArrayLike, qd: ArrayLike) -> Array:
-        """J'(q, q') q', the velocity-product part of the tool's acceleration."""
+        """J'(q, q') q' of the frame Jacobian (6): [a; alpha] = J q'' + J' q'."""
         return self._call("tool_jdot_qd", q, qd)
+
+    def tool_point_jacobian(self, q: ArrayLike) -> Array:
+        """d(tool point)/dq, 3 x n: the top rows of :meth:`tool_jacobian`."""
+        return self._call("tool_point_jacobian", q)
+
+    def tool_point_jdot_qd(self, q: ArrayLike, qd: ArrayLike) -> Array:
+        """Jp'(q, q') q', the velocity-product part of the tool point's acceleration (3)."""
+        return self._call("tool_point_jdot_qd", q, qd)
 
     def ik(self, p: ArrayLike, q0: ArrayLike | None = None) -> Array:
         """Joint angles that put the tool point at ``p`` (the description's preferred branch,

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-FORMAT = 1
+FORMAT = 2
 
 
 class SchemaError(ValueError):
@@ -42,6 +42,16 @@ class CInfo:
     header: str  # relative to the generated root
     source: str
     operations: dict[str, dict[str, int]]
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    name: str
+    type: str  # "revolute" | "prismatic"
+    lower: float | None  # rad or m; None: no limit
+    upper: float | None
+    velocity: float | None  # rad/s or m/s
+    effort: float | None  # N m or N
 
 
 @dataclass(frozen=True)
@@ -105,6 +115,7 @@ class SystemInfo:
     source: str  # the description, as generation named it
     source_sha256: str
     n_joints: int
+    joints: list[JointInfo]
     gravity: float
     param_names: list[str]
     param_sets: dict[str, list[float]]

@@ -18,14 +18,16 @@ import shutil
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
 from .derive.closed_chain import derive_cooperative
 from .derive.system import DerivedSystem, derive_arm
-from .describe.arm import load_arm
+from .describe.arm import ArmDescription, load_arm
 from .describe.fields import DescriptionError
 from .describe.files import description_kind, read_toml
+from .describe.urdf import load_urdf
 from .emit.c import render as emit_c
 from .emit.casadi import functions as emit_casadi
 from .output import Fault, install_folder, no_fault, recover, remove_folder, staging_folder, write_file
@@ -65,18 +67,37 @@ def display_name(path: Path) -> str:
         return path.name
 
 
+@dataclass(frozen=True)
+class UrdfSelection:
+    """Which chain of a URDF to derive (``coopgen derive --base --tip --lock --name``)."""
+
+    base: str | None = None
+    tip: str | None = None
+    locks: tuple[tuple[str, float], ...] = ()
+    name: str | None = None
+
+    def load(self, path: Path) -> ArmDescription:
+        return load_urdf(path, self.base, self.tip, dict(self.locks), self.name)
+
+
+def is_urdf(path: Path) -> bool:
+    return path.suffix.lower() == ".urdf"
+
+
 def kind_of(path: Path) -> str:
-    return description_kind(path)
+    return "arm" if is_urdf(path) else description_kind(path)
 
 
-def derive(path: Path, derived: dict[str, DerivedSystem]) -> DerivedSystem:
-    """Derive one description; ``derived`` holds the systems derived so far (cooperative systems
-    reuse their arms)."""
+def derive(path: Path, derived: dict[str, DerivedSystem], urdf: UrdfSelection | None = None) -> DerivedSystem:
+    """Derive one description (TOML, or URDF with the chain ``urdf`` selects); ``derived`` holds the
+    systems derived so far (cooperative systems reuse their arms)."""
+    if is_urdf(path):
+        return derive_arm((urdf or UrdfSelection()).load(path))
     kind = kind_of(path)
     if kind == "arm":
-        return derive_arm(load_arm(path), display_name(path))
+        return derive_arm(load_arm(path))
     if kind == "cooperative":
-        return derive_cooperative(path, display_name(path), derived)
+        return derive_cooperative(path, derived)
     raise DescriptionError(f"{path}: field 'kind' = {kind!r}: expected 'arm' or 'cooperative'")
 
 
@@ -102,10 +123,14 @@ def derivation_digest() -> str:
     return h.hexdigest()
 
 
-def inputs_digest(path: Path, derivation: str) -> str:
-    """The hash of a description, the arm descriptions it names, and the derivation."""
+def inputs_digest(path: Path, derivation: str, urdf: UrdfSelection | None = None) -> str:
+    """The hash of a description, the arm descriptions it names, the chain selection of a URDF,
+    and the derivation."""
     h = hashlib.sha256(derivation.encode())
     h.update(path.read_bytes())
+    if is_urdf(path):
+        h.update(repr(urdf or UrdfSelection()).encode())
+        return h.hexdigest()
     if kind_of(path) == "cooperative":
         arms = read_toml(path)[0].get("arms", [])
         for arm in arms if isinstance(arms, list) else []:
@@ -116,6 +141,8 @@ def inputs_digest(path: Path, derivation: str) -> str:
 
 
 def write_system(sys_: DerivedSystem, folder: Path) -> dict:
+    for name, text in sys_.description_files.items():
+        (folder / name).write_text(text, encoding="utf-8")
     meta = sys_.metadata()
     meta["functions"] = {}
     for label, emitter in EMITTERS:
@@ -148,9 +175,11 @@ def generate(
     fresh: bool = False,
     log=print,
     fault: Fault = no_fault,
+    urdf: UrdfSelection | None = None,
 ) -> dict[str, float]:
-    """Derive ``models`` into ``out``. ``every``: ``out`` is to hold exactly these systems (stale
-    ones are removed). Returns the seconds each derived system took (reused ones are absent)."""
+    """Derive ``models`` into ``out`` (a URDF among them with the chain ``urdf`` selects).
+    ``every``: ``out`` is to hold exactly these systems (stale ones are removed). Returns the
+    seconds each derived system took (reused ones are absent)."""
     out = out.resolve()
     for line in recover(out):
         log(f"  {line}")
@@ -162,9 +191,9 @@ def generate(
     staged: list[tuple[Path, Path]] = []
     try:
         for path in ordered(models):
-            inputs = inputs_digest(path, digest)
+            inputs = inputs_digest(path, digest, urdf)
             t0 = time.perf_counter()
-            sys_ = derive_or_reuse(path, inputs, old_index, out, derived)
+            sys_ = derive_or_reuse(path, inputs, old_index, out, derived, urdf)
             if sys_ is None:
                 continue
             folder = staging_folder(out, sys_.name)
@@ -173,7 +202,7 @@ def generate(
             fault(f"staged {sys_.name}")
             index[sys_.name] = {
                 "kind": sys_.kind,
-                "source": sys_.source,
+                "source": display_name(path),
                 "source_sha256": sys_.source_sha256,
                 "inputs_sha256": inputs,
             }
@@ -208,14 +237,19 @@ def _name_in(index: dict, path: Path) -> str | None:
 
 
 def derive_or_reuse(
-    path: Path, inputs: str, old_index: dict, out: Path, derived: dict[str, DerivedSystem]
+    path: Path,
+    inputs: str,
+    old_index: dict,
+    out: Path,
+    derived: dict[str, DerivedSystem],
+    urdf: UrdfSelection | None = None,
 ) -> DerivedSystem | None:
     """The derived system, or None when ``out`` already holds it for these inputs."""
     name = _name_in(old_index, path)
     fresh = name is not None and old_index[name].get("inputs_sha256") == inputs
     if fresh and (out / name / "model.json").is_file():
         return None
-    sys_ = derive(path, derived)
+    sys_ = derive(path, derived, urdf)
     if sys_.name in derived:
         raise DescriptionError(f"{path}: field 'name' = {sys_.name!r}: another description has it")
     derived[sys_.name] = sys_

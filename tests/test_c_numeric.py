@@ -32,6 +32,8 @@ FUNCTIONS = [
     "tool_position",
     "tool_jacobian",
     "tool_jdot_qd",
+    "tool_point_jacobian",
+    "tool_point_jdot_qd",
 ]
 ARGS = {
     "H": ("q", "pi"),
@@ -43,6 +45,9 @@ ARGS = {
     "tool_position": ("q",),
     "tool_jacobian": ("q",),
     "tool_jdot_qd": ("q", "qd"),
+    "tool_point_jacobian": ("q",),
+    "tool_point_jdot_qd": ("q", "qd"),
+    "tool_rotation": ("q",),
 }
 
 
@@ -113,8 +118,13 @@ def _lambdified(system, name: str, states: dict[str, np.ndarray]) -> np.ndarray 
         if name == "inverse_dynamics":
             return H @ states["a"][:, :, None] + h
         return np.linalg.solve(H, states["tau"][:, :, None] - h)
-    matrix = {"Y": system.Y, "tool_position": system.tool_position, "tool_jacobian": system.tool_jacobian}
-    matrix |= {"tool_jdot_qd": system.tool_jdot_qd, **mats}
+    matrix = {
+        "Y": system.Y,
+        "tool_position": system.tool_position,
+        "tool_jacobian": system.tool_frame_jacobian,
+    }
+    matrix |= {"tool_jdot_qd": system.tool_frame_jdot_qd, "tool_point_jacobian": system.tool_jacobian}
+    matrix |= {"tool_point_jdot_qd": system.tool_jdot_qd, "tool_rotation": system.tool_rotation, **mats}
     return evaluate(matrix[name], ARGS[name])
 
 
@@ -162,3 +172,22 @@ def test_c_casadi_sympy_agree(system, derived, evaluate_many) -> None:
     assert not bad, f"{system}: relative differences above {TOL}: {bad}"
     if isinstance(derived[system].H, sp.MatrixBase):
         assert all(len(errs) == 3 for errs in worst.values())
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_tool_pose_agrees_and_its_rotation_is_orthonormal(system, derived) -> None:
+    """tool_pose on both backends against sympy's rotation; R is a rotation; p is tool_position."""
+    rng = np.random.default_rng(sum(map(ord, system)) + 1)
+    cas = coopgen.load_model(system)
+    cee = coopgen.load_model(system, backend="c")
+    states = _states(cas, rng)
+    ref = _lambdified(derived[system], "tool_rotation", states)
+    for k in range(0, STATES, 20):
+        x = states["q"][k]
+        p_a, R_a = cas.tool_pose(x)
+        p_c, R_c = cee.tool_pose(x)
+        assert np.array_equal(p_a, cas.tool_position(x))
+        assert np.abs(R_a - R_c).max() <= TOL and np.abs(p_a - p_c).max() <= TOL * max(1.0, np.abs(p_a).max())
+        if ref is not None:
+            assert np.abs(R_a - ref[k]).max() <= TOL
+        assert np.allclose(R_a @ R_a.T, np.eye(3), atol=1e-14) and np.isclose(np.linalg.det(R_a), 1.0)

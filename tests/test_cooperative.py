@@ -31,7 +31,7 @@ def arm():
 
 @pytest.fixture(scope="module")
 def paper_sym(arm):
-    return derive_cooperative(MODELS / "paper.toml", "derivation/models/paper.toml", {"paper-arm": arm})
+    return derive_cooperative(MODELS / "paper.toml", {"paper-arm": arm})
 
 
 # --- "paper": exact structure -------------------------------------------------------------------
@@ -192,7 +192,7 @@ def _write(tmp_path: Path, text: str) -> Path:
 def test_rejects_unreachable_contact(tmp_path: Path, arm) -> None:
     path = _write(tmp_path, PAPER.replace("origin = [0.4, 0, 0.45]", "origin = [1.4, 0, 0.45]"))
     with pytest.raises(DescriptionError, match=r"coop\.toml: field 'grasps\[0\]\.at'.*cannot reach"):
-        derive_cooperative(path, "coop.toml", {"paper-arm": arm})
+        derive_cooperative(path, {"paper-arm": arm})
 
 
 def test_rejects_over_constrained_grasps(tmp_path: Path) -> None:
@@ -213,7 +213,7 @@ def test_rejects_singular_nominal_pose(tmp_path: Path, arm) -> None:
     # The contacts straight above the shoulders: the yaw joint no longer moves the tool point.
     text = PAPER.replace("origin = [0.4, 0, 0.45]", "origin = [0, 0, 0.8]")
     with pytest.raises(DescriptionError, match=r"field 'object\.nominal'.*singular at the nominal pose"):
-        derive_cooperative(_write(tmp_path, text), "coop.toml", {"paper-arm": arm})
+        derive_cooperative(_write(tmp_path, text), {"paper-arm": arm})
 
 
 def test_rejects_a_parameterisation_that_misses_a_term(tmp_path: Path, arm) -> None:
@@ -222,7 +222,7 @@ def test_rejects_a_parameterisation_that_misses_a_term(tmp_path: Path, arm) -> N
     with pytest.raises(
         DescriptionError, match=r"field 'parameters.expressions'.*l2\*lc3\*m3.*no parameter covers"
     ):
-        derive_cooperative(_write(tmp_path, text), "coop.toml", {"paper-arm": arm})
+        derive_cooperative(_write(tmp_path, text), {"paper-arm": arm})
 
 
 def test_rejects_an_arm_without_a_grasp_and_a_tilted_base(tmp_path: Path) -> None:

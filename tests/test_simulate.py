@@ -290,7 +290,7 @@ def test_payload_adds_its_weight_to_the_static_torque(model, line_ref):
     # translates with the tool).
     for log, mass in ((base, 0.0), (heavy, 0.3)):
         q = log.q[-1]
-        weight = model.G(q, model.param_sets["table2"]) + model.tool_jacobian(q).T @ [
+        weight = model.G(q, model.param_sets["table2"]) + model.tool_point_jacobian(q).T @ [
             0.0,
             0.0,
             mass * model.gravity,

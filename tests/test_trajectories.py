@@ -107,9 +107,9 @@ def test_joint_reference_follows_the_task(arm, name):
     p, dp_ds, d2p = paper_path(name).evaluate(s)
     for k in range(0, len(t), 50):
         assert np.allclose(arm.tool_position(ref.q[k]), p[k], atol=1e-10)
-        J = arm.tool_jacobian(ref.q[k])
+        J = arm.tool_point_jacobian(ref.q[k])
         assert np.allclose(J @ ref.qd[k], dp_ds[k] * ds[k], atol=1e-10)
-        acc = J @ ref.qdd[k] + arm.tool_jdot_qd(ref.q[k], ref.qd[k])
+        acc = J @ ref.qdd[k] + arm.tool_point_jdot_qd(ref.q[k], ref.qd[k])
         assert np.allclose(acc, d2p[k] * ds[k] ** 2 + dp_ds[k] * dds[k], atol=1e-9)
     assert np.all(ref.q[:, 2] < 0)  # elbow up throughout
     assert np.allclose(ref.q[0], arm.ik(P1))

@@ -42,7 +42,7 @@ class CasadiBackend:
 
     def __init__(self, folder: Path, info: SystemInfo):
         self.saved = SavedFunctions(folder, sorted(info.functions))
-        sizes = system_sizes(info)
+        self.sizes = sizes = system_sizes(info)
         self.shapes = {
             name: ARGS[spec.outputs[0]].size(sizes)
             for name, spec in FUNCTIONS.items()
@@ -64,4 +64,8 @@ class CasadiBackend:
         return out.reshape(shape) if shape is not None else out
 
     def call_all(self, name: str, *args: Any) -> list[np.ndarray]:
-        return [o.full() for o in self.saved(name).call(list(args))]
+        outs = [o.full() for o in self.saved(name).call(list(args))]
+        spec = FUNCTIONS.get(name)
+        if spec is None:
+            return outs
+        return [o.reshape(ARGS[a].size(self.sizes)) for o, a in zip(outs, spec.outputs)]

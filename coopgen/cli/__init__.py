@@ -7,9 +7,9 @@ import argparse
 import sys
 
 from .. import __version__
-from . import derive, info, reproduce, simulate
+from . import derive, import_urdf, info, reproduce, simulate
 
-COMMANDS = (info, derive, simulate, reproduce)
+COMMANDS = (info, derive, import_urdf, simulate, reproduce)
 EXIT_USAGE = 2  # bad input: the message names the field and the value
 
 

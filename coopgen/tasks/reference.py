@@ -79,7 +79,10 @@ def _continuation(model: Model) -> ca.Function:
     cache = _FUNCTIONS.setdefault(model, {})
     if "ik_step" in cache:
         return cache["ik_step"]
-    fk, jac = model.backend.casadi_function("tool_position"), model.backend.casadi_function("tool_jacobian")
+    fk, jac = (
+        model.backend.casadi_function("tool_position"),
+        model.backend.casadi_function("tool_point_jacobian"),
+    )
     q0, p = ca.SX.sym("q_prev", model.n), ca.SX.sym("p", 3)
     q = q0
     for _ in range(_NEWTON_STEPS):
@@ -94,8 +97,11 @@ def _differential(model: Model) -> ca.Function:
     cache = _FUNCTIONS.setdefault(model, {})
     if "ik_rates" in cache:
         return cache["ik_rates"]
-    fk, jac = model.backend.casadi_function("tool_position"), model.backend.casadi_function("tool_jacobian")
-    jdot = model.backend.casadi_function("tool_jdot_qd")
+    fk, jac = (
+        model.backend.casadi_function("tool_position"),
+        model.backend.casadi_function("tool_point_jacobian"),
+    )
+    jdot = model.backend.casadi_function("tool_point_jdot_qd")
     q, p, dp, ddp = (ca.SX.sym(s, k) for s, k in (("q", model.n), ("p", 3), ("dp", 3), ("ddp", 3)))
     J = jac(q)
     qd = ca.solve(J, dp)

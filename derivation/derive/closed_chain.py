@@ -27,7 +27,6 @@ identical arms is checked, not assumed, and a parameterisation that misses a ter
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,24 +38,15 @@ from coopgen.ik import Branch, PointKinematics, solve_ik
 from ..describe.cooperative import CooperativeDescription, load_cooperative
 from ..describe.fields import DescriptionError
 from .base_parameters import base_parameters, regressor_samples
-from .dynamics import christoffel_matrix, spatial_inertia, standard_values
+from .cooperative_info import cooperative_metadata, description_files
+from .dynamics import christoffel_matrix, standard_values
 from .followers import Follower, build_functions
-from .kinematics import chain_kinematics, joint_symbols
+from .grasped_object import RawPart, first_arm_frame, object_parts, object_pose
+from .kinematics import joint_symbols
 from .regressor import LinearModel, monomials, rate_symbols, regressor
-from .system import DerivedSystem, derive_arm
+from .system import DESCRIPTION_FILE, DerivedSystem, derive_arm
 
 SINGULAR_RATIO = 1e-6  # smallest / largest singular value of a tool Jacobian at the nominal pose
-OBJECT_PARAMS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
-
-
-@dataclass
-class RawPart:
-    """One raw parameter's polynomial and its contribution to the reduced X and G (symbolic)."""
-
-    label: str
-    poly: sp.Expr
-    X: sp.Matrix
-    G: sp.Matrix
 
 
 def point_kinematics(sys_: DerivedSystem) -> PointKinematics:
@@ -76,10 +66,11 @@ def point_kinematics(sys_: DerivedSystem) -> PointKinematics:
 def _arm_system(desc: CooperativeDescription, i: int, derived: dict[str, DerivedSystem]) -> DerivedSystem:
     arm = desc.arms[i]
     sys_ = derived.get(arm.desc.name)
-    if sys_ is not None and sys_.source_sha256 == arm.desc.sha256:
+    file = (desc.path.parent / arm.file).resolve()
+    if sys_ is not None and sys_.path is not None and sys_.path.resolve() == file:
         return sys_
     # Not among the systems generated in this run (or a different file of the same name).
-    return derive_arm(arm.desc, str(desc.path.parent / arm.file))
+    return derive_arm(arm.desc)
 
 
 def _nominal_joints(desc: CooperativeDescription, systems: list[DerivedSystem]) -> list[np.ndarray]:
@@ -110,80 +101,6 @@ def _nominal_joints(desc: CooperativeDescription, systems: list[DerivedSystem]) 
                 "of the contact point there",
             )
         out.append(q)
-    return out
-
-
-def _frame1(desc: CooperativeDescription) -> tuple[sp.Matrix, sp.Matrix]:
-    """(R, o): the first arm's base frame in the world; every expression below is in it."""
-    return desc.arms[0].R, desc.arms[0].origin
-
-
-def _object_pose(
-    desc: CooperativeDescription, arm1: DerivedSystem, q1_nom: np.ndarray
-) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
-    """The object's frame as a function of q (in frame 1): rotation R_o(q), origin p_o(q), and the
-    6 x n Jacobian of its twist [v; w] in its own frame (v of its origin)."""
-    R1, o1 = _frame1(desc)
-    obj, grasp = desc.obj, desc.grasps[0]
-    R_nom = R1.T * obj.R
-    q = arm1.q
-    n = len(q)
-    tool = arm1.tool_position
-    if obj.motion == "translation":
-        R_o = sp.simplify(R_nom)
-        p_o = tool - R_o * grasp.at
-        return R_o, p_o, sp.Matrix.vstack(R_o.T * arm1.tool_jacobian, sp.zeros(3, n))
-    # Rigid grasp by the first arm: the object is one body with its tool link t, at the pose
-    # relative to the link that the nominal configuration gives. Its twist is the link's, moved:
-    # w_o = R_rel^T w_t, v_o = R_rel^T (v_t + w_t x p_rel), from the link's body Jacobian.
-    arm_desc = desc.arms[0].desc
-    kin = chain_kinematics(arm_desc, q)
-    t = arm_desc.tool_link
-    R_t = kin.rotations[t].subs(arm_desc.quantities)
-    o_t = kin.origins[t].subs(arm_desc.quantities)
-    R_t_nom = np.array(R_t.subs(dict(zip(q, q1_nom))).evalf(), dtype=float)
-    R_rel = R_t_nom.T @ np.array(R_nom.evalf(), dtype=float)
-    R_rel[np.abs(R_rel) < 1e-15] = 0.0
-    tool_local = np.array(
-        sp.Matrix(arm_desc.tool_point).subs(arm_desc.quantities).evalf(), dtype=float
-    ).ravel()
-    at = np.array(grasp.at.subs(desc.quantities).evalf(), dtype=float).ravel()
-    p_rel = tool_local - R_rel @ at  # the object's origin in the link frame
-    J_b = sp.Matrix.vstack(R_t.T * o_t.jacobian(sp.Matrix(q)), R_t.T * kin.angular_jacobian(t))
-    J_b = J_b.applyfunc(sp.trigsimp)
-    skew_p = np.array([[0, -p_rel[2], p_rel[1]], [p_rel[2], 0, -p_rel[0]], [-p_rel[1], p_rel[0], 0]])
-    A = np.block([[R_rel.T, -R_rel.T @ skew_p], [np.zeros((3, 3)), R_rel.T]])
-    A_s = sp.Matrix(6, 6, lambda i, j: sp.Float(A[i, j]) if A[i, j] != 0 else sp.Integer(0))
-    R_rel_s = sp.Matrix(3, 3, lambda i, j: sp.Float(R_rel[i, j]) if R_rel[i, j] != 0 else sp.Integer(0))
-    p_rel_s = sp.Matrix([sp.Float(x) if x != 0 else sp.Integer(0) for x in p_rel])
-    R_o = R_t * R_rel_s
-    p_o = o_t + R_t * p_rel_s
-    return R_o, p_o, (A_s * J_b).applyfunc(sp.expand)
-
-
-def _object_raw(desc: CooperativeDescription, R_o, p_o, J_xi, q) -> list[RawPart]:
-    """The object's ten standard parameters about its frame origin and their X, G contributions."""
-    obj = desc.obj
-    m, c = obj.mass, obj.com
-    i = obj.inertia
-    ic = sp.Matrix([[i["xx"], i["xy"], i["xz"]], [i["xy"], i["yy"], i["yz"]], [i["xz"], i["yz"], i["zz"]]])
-    io = ic + m * ((c.T * c)[0, 0] * sp.eye(3) - c * c.T)
-    mc = m * c
-    polys = [m, mc[0], mc[1], mc[2], io[0, 0], io[0, 1], io[1, 1], io[0, 2], io[1, 2], io[2, 2]]
-    g = sp.nsimplify(desc.gravity, rational=True)
-    out = []
-    for k, label in enumerate(OBJECT_PARAMS):
-        e = [sp.Integer(0)] * 10
-        e[k] = sp.Integer(1)
-        X = (J_xi.T * spatial_inertia(e) * J_xi).applyfunc(sp.expand)
-        if k == 0:
-            potential = g * p_o[2]
-        elif k <= 3:
-            potential = g * R_o[2, k - 1]
-        else:
-            potential = sp.Integer(0)
-        G = sp.Matrix([sp.expand(sp.diff(potential, qk)) for qk in q])
-        out.append(RawPart(f"object {label}", polys[k], X, G))
     return out
 
 
@@ -268,7 +185,7 @@ def _is_identity(
     )
 
 
-def derive_cooperative(path: Path, source: str, derived: dict[str, DerivedSystem]) -> DerivedSystem:
+def derive_cooperative(path: Path, derived: dict[str, DerivedSystem]) -> DerivedSystem:
     """Derive a cooperative system (kind = "cooperative") from its description."""
     desc = load_cooperative(path)
     systems = [_arm_system(desc, i, derived) for i in range(len(desc.arms))]
@@ -279,8 +196,8 @@ def derive_cooperative(path: Path, source: str, derived: dict[str, DerivedSystem
     if list(arm1.q) != q:
         raise DescriptionError(f"{path}: arm {desc.arms[0].name!r}: unexpected joint symbols {arm1.q}")
 
-    R_o, p_o, J_xi = _object_pose(desc, arm1, q_nom[0])
-    R1, o1 = _frame1(desc)
+    R_o, p_o, J_xi = object_pose(desc, arm1, q_nom[0])
+    R1, o1 = first_arm_frame(desc)
 
     followers = []
     for i in range(1, len(desc.arms)):
@@ -297,7 +214,7 @@ def derive_cooperative(path: Path, source: str, derived: dict[str, DerivedSystem
     for f in followers:
         if f.identity:
             raw += _arm_raw(desc, f.index, f.system)
-    raw += _object_raw(desc, R_o, p_o, J_xi, q)
+    raw += object_parts(desc, R_o, p_o, J_xi, q)
     K = len(desc.parameterization.names)
     n = arm1.n
     H_k = [sp.zeros(n, n) for _ in range(K)]
@@ -322,11 +239,11 @@ def derive_cooperative(path: Path, source: str, derived: dict[str, DerivedSystem
     pi = lin.pi_symbols()
 
     grasp_points = [p_o + R_o * g.at for g in desc.grasps]  # frame 1
-    extra = _metadata(desc, systems, q_nom, followers, grasp_points, q)
+    extra = cooperative_metadata(desc, systems, q_nom, followers, grasp_points, q)
     common: dict[str, Any] = dict(
         name=desc.name,
         kind="cooperative",
-        source=source,
+        source=DESCRIPTION_FILE,
         source_sha256=desc.sha256,
         q=q,
         qd=qd,
@@ -339,9 +256,14 @@ def derive_cooperative(path: Path, source: str, derived: dict[str, DerivedSystem
         tool_position=arm1.tool_position,
         tool_jacobian=arm1.tool_jacobian,
         tool_jdot_qd=arm1.tool_jdot_qd,
+        tool_rotation=arm1.tool_rotation,
+        tool_frame_jacobian=arm1.tool_frame_jacobian,
+        tool_frame_jdot_qd=arm1.tool_frame_jdot_qd,
         gravity=desc.gravity,
         extra=extra,
         path=path,
+        joints=arm1.joints,
+        description_files=description_files(desc),
     )
     H_s = lin.H(pi)
     C_s = christoffel_matrix(H_s, q, qd)
@@ -377,64 +299,3 @@ def _casadi_regressor_samples(functions, q_nom: np.ndarray, count: int = 80, see
         rows.append(np.asarray(functions["Y"](*args), dtype=float))
     return np.vstack(rows)
 
-
-def _metadata(desc, systems, q_nom, followers, grasp_points, q) -> dict[str, Any]:
-    obj = desc.obj
-    R1, o1 = _frame1(desc)
-    arms = []
-    for i, (arm, grasp, sys_) in enumerate(zip(desc.arms, desc.grasps, systems)):
-        if i == 0:
-            follows = "reduced coordinates"
-        else:
-            follows = "identity" if followers[i - 1].identity else "inverse kinematics"
-        arms.append(
-            {
-                "name": arm.name,
-                "system": sys_.name,
-                "description": arm.file,
-                "n_joints": sys_.n,
-                "base_origin": [float(x) for x in arm.origin],
-                "base_yaw": float(arm.yaw),
-                "grasp": {"type": grasp.kind, "at": [float(x) for x in grasp.at]},
-                "q_nominal": [float(x) for x in q_nom[i]],
-                "joints": follows,
-            }
-        )
-    mass = desc.numeric(obj.mass)
-    meta: dict[str, Any] = {
-        "cooperative": {
-            "frame": f"base of arm {desc.arms[0].name!r} (the paper's absolute frame)",
-            "arms": arms,
-            "object": {
-                "mass": mass,
-                "com": [desc.numeric(x) for x in obj.com],
-                "inertia": {k: desc.numeric(vv) for k, vv in obj.inertia.items()},
-                "motion": obj.motion,
-                "nominal_origin": [float(x) for x in obj.origin],
-            },
-            "sharing": "equal" if all(f.identity for f in followers) else "minimum-norm",
-            "object_mass_parameter": _object_mass_parameter(desc),
-            "squeeze": "along the contact line from the first arm's grasp point to the second's; "
-            "positive compresses the object"
-            if len(desc.arms) == 2
-            else None,
-        },
-    }
-    if desc.friction_mu is not None:
-        # Friction alone carries the weight when the two contacts' friction forces add up to it.
-        meta["cooperative"]["friction"] = {
-            "mu": desc.friction_mu,
-            "squeeze_to_hold_N": mass * desc.gravity / (2 * desc.friction_mu),
-        }
-    branch = systems[0].extra.get("ik_branch")
-    if branch is not None:
-        meta["ik_branch"] = branch
-    return meta
-
-
-def _object_mass_parameter(desc: CooperativeDescription) -> str | None:
-    """The parameter whose polynomial is the object's mass (a payload adds to it), if one is."""
-    for name, expr in zip(desc.parameterization.names, desc.parameterization.expressions or []):
-        if sp.expand(expr - desc.obj.mass) == 0:
-            return name
-    return None

@@ -23,6 +23,8 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from coopgen.contract import KINEMATICS
+
 from ..emit.casadi.printer import contract_function, spd_solve, to_casadi
 
 if TYPE_CHECKING:
@@ -119,7 +121,8 @@ def build_functions(
         for k, s in enumerate(syms):
             symbols[s] = sx[k]
     arm1 = systems[0]
-    mats = [arm1.tool_position, arm1.tool_jacobian, arm1.tool_jdot_qd] + list(grasp_points)
+    frame = [arm1.tool_rotation, arm1.tool_frame_jacobian, arm1.tool_frame_jdot_qd]
+    mats = [arm1.tool_position, arm1.tool_jacobian, arm1.tool_jdot_qd, *frame] + list(grasp_points)
     for f in followers:
         if f.identity:
             mats.append(f.system.tool_jacobian.subs(dict(zip(f.system.q, q))))
@@ -129,9 +132,9 @@ def build_functions(
     if symbolic is not None:
         mats += [symbolic[k] for k in names]
     sx = to_casadi(mats, symbols)
-    tool, J1, jdq = sx[0], sx[1], sx[2]
-    points = sx[3 : 3 + len(grasp_points)]
-    k = 3 + len(grasp_points)
+    tool, J1, jdq, R1, F1, fdq = sx[:6]
+    points = sx[6 : 6 + len(grasp_points)]
+    k = 6 + len(grasp_points)
 
     configs, maps, jacobians, residuals, parts = [Q], [ca.SX.eye(n)], [J1], [], []
     for f in followers:
@@ -174,8 +177,9 @@ def build_functions(
     for part in parts:
         X, C, G, Y = X + part["X"], C + part["C"], G + part["G"], Y + part["Y"]
     qdd, tau = ca.SX.sym("qdd", n), ca.SX.sym("tau", n)
-    values.update(qd=QD, v=V, a=A, pi=PI, qdd=qdd, tau=tau, H=X, C=C, G=G, Y=Y, p=tool, J=J1, jdot_qd=jdq)
-    for name in ("H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd"):
+    values.update(qd=QD, v=V, a=A, pi=PI, qdd=qdd, tau=tau, H=X, C=C, G=G, Y=Y, p=tool, Jp=J1, jpdot_qd=jdq)
+    values.update(R=R1, J=F1, jdot_qd=fdq)
+    for name in ("H", "C", "G", "Y", *KINEMATICS):
         out[name] = contract_function(name, values)
     out["inverse_dynamics"] = contract_function("inverse_dynamics", {**values, "tau": X @ qdd + C @ QD + G})
     out["forward_dynamics"] = contract_function(

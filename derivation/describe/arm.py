@@ -64,6 +64,7 @@ class Link:
     inertia: dict[str, sp.Expr]
     joint_type: str = "revolute"  # or "prismatic": q_i is a displacement along the axis (m)
     limits: JointLimits | None = None
+    joint_name: str | None = None  # the joint's own name (a URDF's), where it has one
 
 
 @dataclass
@@ -185,6 +186,7 @@ def read_link(r: FieldReader, i: int, raw: dict) -> Link:
     if not isinstance(joint_type, str) or joint_type not in JOINT_TYPES:
         raise r.fail(f"{where}.joint.type", joint_type, f"expected one of {list(JOINT_TYPES)}")
     limits = read_limits(r, joint, f"{where}.joint.limits") if "limits" in joint else None
+    joint_name = r.name(joint, "name", f"{where}.joint.name") if "name" in joint else None
 
     mass = r.mass(raw, f"{where}.mass", positive=False)
     com = r.vec3(raw, "com", f"{where}.com")
@@ -199,6 +201,7 @@ def read_link(r: FieldReader, i: int, raw: dict) -> Link:
         inertia=inertia,
         joint_type=joint_type,
         limits=limits,
+        joint_name=joint_name,
     )
 
 

@@ -29,7 +29,7 @@ ARM_KEYS = (
     "param_sets",
 )
 LINK_KEYS = ("name", "joint", "mass", "com", "inertia")
-JOINT_KEYS = ("origin", "rpy", "axis", "type", "limits")
+JOINT_KEYS = ("name", "origin", "rpy", "axis", "type", "limits")
 JOINT_LIMIT_KEYS = ("lower", "upper", "velocity", "effort")
 TOOL_KEYS = ("link", "point", "rpy")
 IK_KEYS = ("branch_joint", "branch_sign")

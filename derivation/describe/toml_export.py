@@ -17,16 +17,19 @@ from .rotations import exact
 from .urdf import UrdfArm
 
 
-def description_to_toml(desc: ArmDescription) -> str:
-    """The TOML text of ``desc`` (comments give units and frames, and the URDF it came from)."""
-    out = _header(desc)
+def description_to_toml(desc: ArmDescription, annotate: bool = True) -> str:
+    """The TOML text of ``desc`` (comments give units and frames, and the URDF it came from).
+    ``annotate=False``: without the comments about a URDF source, so that the text of an imported
+    URDF and of the TOML written from it are the same (the normalised copy a system keeps)."""
+    urdf = isinstance(desc, UrdfArm) and annotate
+    out = _header(desc, urdf)
     out += ["kind = " + _string("arm"), "name = " + _string(desc.name), "title = " + _string(desc.title)]
     out += [f"gravity = {_number(desc.gravity)}  # m/s^2, along -z of the base frame", ""]
     if desc.quantities:
         out += ["[quantities]"]
         out += [f"{_key(str(s))} = {_number(v)}" for s, v in desc.quantities.items()] + [""]
     for i, link in enumerate(desc.links):
-        out += _link(desc, i, link)
+        out += _link(desc, i, link, urdf)
     out += _tool(desc)
     if desc.ik_branch is not None:
         joint, sign = desc.ik_branch
@@ -35,9 +38,10 @@ def description_to_toml(desc: ArmDescription) -> str:
     return "\n".join(out).rstrip("\n") + "\n"
 
 
-def _header(desc: ArmDescription) -> list[str]:
+def _header(desc: ArmDescription, urdf: bool) -> list[str]:
     out = []
-    if isinstance(desc, UrdfArm):
+    if urdf:
+        assert isinstance(desc, UrdfArm)
         out += [
             f"# Imported from the URDF file {_string(desc.path.name)} (sha256 {desc.sha256}),",
             f"# the chain from link {_string(desc.base_link)} to link {_string(desc.tip_link)}.",
@@ -55,9 +59,10 @@ def _header(desc: ArmDescription) -> list[str]:
     return out + [""]
 
 
-def _link(desc: ArmDescription, i: int, link: Link) -> list[str]:
+def _link(desc: ArmDescription, i: int, link: Link, urdf: bool) -> list[str]:
     out = ["[[links]]"]
-    if isinstance(desc, UrdfArm):
+    if urdf:
+        assert isinstance(desc, UrdfArm)
         out += [
             f"# URDF joint {_string(desc.joint_names[i])} ({link.joint_type}) moves link {_string(link.name)}"
         ]
@@ -72,6 +77,7 @@ def _link(desc: ArmDescription, i: int, link: Link) -> list[str]:
         f"com = {_vector(link.com)}  # m, in the link frame",
         f"inertia = {{ {inertia} }}  # {unit}",
         "[links.joint]",
+        *([f"name = {_string(link.joint_name)}"] if link.joint_name else []),
         f"type = {_string(link.joint_type)}",
         f"origin = {_vector(link.joint_origin)}  # m, in the previous link's frame",
         f"rpy = {_vector(link.joint_rpy)}  # rad",

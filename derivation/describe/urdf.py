@@ -299,6 +299,7 @@ def _link(robot: UrdfRobot, j: UrdfJoint, prefix: Placement, frames: dict[str, P
         inertia={k: exact(float(inertia[rc])) for k, rc in keys.items()},
         joint_type="prismatic" if j.type == "prismatic" else "revolute",
         limits=lim if lim is not None and lim != JointLimits() else None,
+        joint_name=as_identifier(j.name),
     )
 
 

@@ -372,7 +372,7 @@ for _ in range(50):
         (model.Y(xq, xqd, xv, xa), f_Y(*x)),
         (model.inverse_dynamics(xq, xqd, xa, xpi), H_ @ xa + C_ @ xqd + G_),
         (model.tool_position(xq), np.ravel(f_p(*xq))),
-        (model.tool_jacobian(xq), f_J(*xq)),
+        (model.tool_point_jacobian(xq), f_J(*xq)),
     ]
     for got, want in compared:
         worst = max(worst, float(np.max(np.abs(np.asarray(got) - np.asarray(want)))))

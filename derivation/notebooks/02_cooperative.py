@@ -15,7 +15,7 @@
 # cannot orient their grippers, how does the closed chain reduce to the joints of one arm, why the
 # paper's parameter vector carries a factor 2, and how the same reduction handles a second layout
 # where the other arm follows by inverse kinematics. Formulas are rendered from the pipeline's
-# objects (`derivation/cooperative.py` and the generated functions), as in notebook 1.
+# objects (`derivation/derive/closed_chain.py` and the generated functions), as in notebook 1.
 
 # %%
 import copy
@@ -47,7 +47,7 @@ t_start = time.perf_counter()
 ARM, PAPER, FACING = (Path(f"derivation/models/{n}.toml") for n in ("paper-arm", "paper", "facing"))
 arm_desc = load_arm(ARM)
 arm = derive_arm(arm_desc, str(ARM))
-paper = cooperative.derive_cooperative(PAPER, str(PAPER), {arm.name: arm})
+paper = cooperative.derive_cooperative(PAPER, {arm.name: arm})
 descs = {name: load_cooperative(path) for name, path in (("paper", PAPER), ("facing", FACING))}
 q, qd, v, a = paper.q, paper.qd, paper.v, paper.a
 print(f"derived {arm.name} and {paper.name} in {time.perf_counter() - t_start:.1f} s")

@@ -21,7 +21,10 @@ from ..casadi.functions import system_functions
 from .printer import KernelPrinter, c_double, count_ops, ops_summary, trig_normal_form, wrap_declaration
 
 # The matrices a system needs for the sympy form.
-SYMPY_FIELDS = ("H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd")
+SYMPY_FIELDS = (
+    "H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd",
+    "tool_rotation", "tool_frame_jacobian", "tool_frame_jdot_qd",
+)  # fmt: skip
 
 
 def form_of(sys: DerivedSystem) -> str:
@@ -38,8 +41,11 @@ KERNELS: dict[str, tuple[list[str], list[str]]] = {
     "regressor": (["q", "qd", "v", "a"], ["Y"]),
     "dynamics": (["q", "qd", "pi"], ["H", "h"]),  # h = C(q, q') q' + G(q)
     "tool_position": (["q"], ["p"]),
+    "tool_pose": (["q"], ["p", "R"]),
     "tool_jacobian": (["q"], ["J"]),
     "tool_jdot_qd": (["q", "qd"], ["jdot_qd"]),
+    "tool_point_jacobian": (["q"], ["Jp"]),
+    "tool_point_jdot_qd": (["q", "qd"], ["jpdot_qd"]),
 }
 
 
@@ -160,8 +166,11 @@ def sympy_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
         "Y": sys.Y,
         "h": h,
         "p": sys.tool_position,
-        "J": sys.tool_jacobian,
-        "jdot_qd": sys.tool_jdot_qd,
+        "R": sys.tool_rotation,
+        "J": sys.tool_frame_jacobian,
+        "jdot_qd": sys.tool_frame_jdot_qd,
+        "Jp": sys.tool_jacobian,
+        "jpdot_qd": sys.tool_jdot_qd,
     }
     out = {}
     for kname, (ins, outs) in KERNELS.items():
@@ -287,6 +296,6 @@ def casadi_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
             h = funcs["C"](x["q"], x["qd"], x["pi"]) @ x["qd"] + funcs["G"](x["q"], x["pi"])
             values = [H, h]
         else:
-            values = [funcs[fn_of.get(kname, kname)](*[x[a] for a in ins])]
+            values = list(funcs[fn_of.get(kname, kname)].call([x[a] for a in ins]))
         kernels[kname] = casadi_kernel(kname, [(a, x[a]) for a in ins], list(zip(outs, values)))
     return kernels

@@ -18,7 +18,7 @@ from typing import Any
 
 import jinja2
 
-from coopgen.contract import ARGS, FUNCTIONS, Arg, FunctionSpec
+from coopgen.contract import ARGS, FUNCTIONS, KINEMATICS, Arg, FunctionSpec
 from coopgen.control import CONTROLLERS
 
 from ...derive.system import DerivedSystem
@@ -36,12 +36,10 @@ KERNELS_OF = {
     "Y": ["regressor"],
     "inverse_dynamics": ["dynamics"],
     "forward_dynamics": ["dynamics"],
-    "tool_position": ["tool_position"],
-    "tool_jacobian": ["tool_jacobian"],
-    "tool_jdot_qd": ["tool_jdot_qd"],
+    **{name: [name] for name in KINEMATICS},
 }
 # Functions whose whole body is one kernel call on their own arguments.
-ONE_KERNEL = ("H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd")
+ONE_KERNEL = ("H", "C", "G", "Y", *KINEMATICS)
 CLOSED_CHAIN = ("H", "C", "G", "Y", "inverse_dynamics", "forward_dynamics")
 
 
@@ -150,7 +148,24 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
         "by_name": {f["name"]: f for f in functions},
         "closure": closure,
         "gravity": c_double(sys.gravity),
+        "joints": [_joint(j) for j in sys.joints],
         "example_q": [c_double(x) for x in example_state(sys)],
+    }
+
+
+def _joint(j: dict[str, Any]) -> dict[str, Any]:
+    """A joint's limits as C constants: HUGE_VAL where the description gives none."""
+
+    def bound(value: float | None, sign: str) -> str:
+        return f"{sign}HUGE_VAL" if value is None else c_double(value)
+
+    return {
+        "name": j["name"],
+        "prismatic": int(j["type"] == "prismatic"),
+        "lower": bound(j["lower"], "-"),
+        "upper": bound(j["upper"], ""),
+        "velocity": bound(j["velocity"], ""),
+        "effort": bound(j["effort"], ""),
     }
 
 

@@ -7,6 +7,8 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from coopgen.contract import KINEMATICS
+
 from ...derive.system import DerivedSystem
 from .printer import contract_function, spd_solve, to_casadi
 
@@ -21,16 +23,20 @@ def system_functions(sys: DerivedSystem) -> dict[str, ca.Function]:
     for syms, sx in ((sys.q, q), (sys.qd, qd), (sys.v, v), (sys.a, a), (sys.pi, pi)):
         for i, s in enumerate(syms):
             symbols[s] = sx[i]
-    H, C, G, Y, pos, J, jdq = to_casadi(
-        [sys.H, sys.C, sys.G, sys.Y, sys.tool_position, sys.tool_jacobian, sys.tool_jdot_qd], symbols
-    )
+    H, C, G, Y, pos, Jp, jpdq, R, J, jdq = to_casadi(
+        [
+            sys.H, sys.C, sys.G, sys.Y, sys.tool_position, sys.tool_jacobian, sys.tool_jdot_qd,
+            sys.tool_rotation, sys.tool_frame_jacobian, sys.tool_frame_jdot_qd,
+        ],
+        symbols,
+    )  # fmt: skip
     qdd, tau = ca.SX.sym("qdd", n), ca.SX.sym("tau", n)
     values = {
         "q": q, "qd": qd, "v": v, "a": a, "pi": pi, "qdd": qdd, "tau": tau,
-        "H": H, "C": C, "G": G, "Y": Y, "p": pos, "J": J, "jdot_qd": jdq,
+        "H": H, "C": C, "G": G, "Y": Y, "p": pos, "R": R, "J": J, "jdot_qd": jdq, "Jp": Jp, "jpdot_qd": jpdq,
     }  # fmt: skip
     out = {}
-    for name in ("H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd"):
+    for name in ("H", "C", "G", "Y", *KINEMATICS):
         out[name] = contract_function(name, values)
     # inverse and forward dynamics share argument names with their results (tau, qdd)
     out["inverse_dynamics"] = contract_function("inverse_dynamics", {**values, "tau": H @ qdd + C @ qd + G})
