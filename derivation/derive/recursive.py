@@ -1,0 +1,146 @@
+"""An arm's dynamics, regressor and tool kinematics as recursions on one tape.
+
+``recursive_forms(desc)`` writes, on a single tape (so that what two outputs share is written once):
+
+=================  =========================================  ===================================
+output             value                                      inputs of its function
+=================  =========================================  ===================================
+H                  joint-space inertia (CRBA)                 q, pi
+C                  Christoffel C(q, q')                       q, qd, pi
+G                  gravity torques                            q, pi
+h                  C(q, q') q' + G(q)                         q, qd, pi
+tau                inverse dynamics H q'' + C q' + G          q, qd, qdd, pi
+qdd                forward dynamics H^-1 (tau - h) (LDL^T)    q, qd, tau, pi
+Y                  Slotine-Li regressor, Y pi = H a + C v + G q, qd, v, a
+p, R               tool position and rotation                 q
+J                  6 x n geometric Jacobian of the tool       q
+Jdot_qd            J'(q, q') q' (6)                           q, qd
+=================  =========================================  ===================================
+
+The description's quantities are substituted by their numbers. ``pi`` is the description's
+parameter vector: the ten standard parameters per body (Pinocchio's order) or a named
+parameterisation, whose dynamics come from the named regressor (``named.py``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from ..describe.arm import ArmDescription
+from .dynamics import standard_values
+from .named import NamedMap, named_dynamics
+from .recursions import coriolis_matrix, ldl_solve, mass_matrix, newton_euler, regressor
+from .spatial import Joint, joint
+from .tape import Program, Tape, number
+from .toolframe import tool_frame
+
+SIGNATURES: dict[str, list[str]] = {
+    "H": ["q", "pi"],
+    "C": ["q", "qd", "pi"],
+    "G": ["q", "pi"],
+    "h": ["q", "qd", "pi"],
+    "tau": ["q", "qd", "qdd", "pi"],
+    "qdd": ["q", "qd", "tau", "pi"],
+    "Y": ["q", "qd", "v", "a"],
+    "p": ["q"],
+    "R": ["q"],
+    "J": ["q"],
+    "Jdot_qd": ["q", "qd"],
+}
+
+
+@dataclass
+class RecursiveForms:
+    tape: Tape
+    n: int
+    param_names: list[str]
+    nominal: list[float]
+    build_seconds: dict[str, float] = field(default_factory=dict)
+
+    def program(self, *names: str) -> Program:
+        return self.tape.program(names)
+
+    def signature(self, *names: str) -> list[str]:
+        """The input arrays of a function computing ``names``, in the project's order."""
+        order = ["q", "qd", "v", "a", "qdd", "tau", "pi"]
+        wanted = {a for n in names for a in SIGNATURES[n]}
+        return [a for a in order if a in wanted]
+
+
+def gravity_of(desc: ArmDescription) -> sp.Expr:
+    return sp.nsimplify(desc.gravity, rational=True)
+
+
+def chain_joints(t: Tape, desc: ArmDescription, subs: dict[sp.Symbol, sp.Expr]) -> list[Joint]:
+    q = t.array("q", desc.n)
+    out = []
+    for i, link in enumerate(desc.links):
+        origin = [number(sp.sympify(x).xreplace(subs)) for x in link.joint_origin]
+        out.append(joint(t, i, link.joint_type, origin, link.joint_rpy, link.joint_axis, q[i]))
+    return out
+
+
+def _matrix(rows) -> list[list[sp.Expr]]:
+    return [list(r) for r in rows]
+
+
+def _column(xs) -> list[list[sp.Expr]]:
+    return [[x] for x in xs]
+
+
+def recursive_forms(desc: ArmDescription) -> RecursiveForms:
+    """Every output of the table above, on one tape."""
+    t = Tape()
+    n = desc.n
+    q, qd, v, a = (t.array(s, n) for s in ("q", "qd", "v", "a"))
+    qdd, tau = t.array("qdd", n), t.array("tau", n)
+    joints = chain_joints(t, desc, desc.quantities)
+    g = gravity_of(desc)
+    seconds: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def done(name: str, rows) -> None:
+        nonlocal clock
+        t.output(name, rows)
+        now = time.perf_counter()
+        seconds[name] = now - clock
+        clock = now
+
+    tool = [number(sp.sympify(x).xreplace(desc.quantities)) for x in desc.tool_point]
+    frame = tool_frame(t, joints, desc.tool_link, tool, desc.tool_rpy, qd)
+    done("p", _column(frame.position))
+    done("R", frame.rotation)
+    done("J", frame.jacobian)
+    done("Jdot_qd", _column(frame.jdot_qd))
+    zero = [sp.Integer(0)] * n
+
+    if desc.parameterization.expressions is None:
+        names = list(desc.parameterization.names)
+        pi = t.array("pi", 10 * n)
+        params = [pi[10 * i : 10 * i + 10] for i in range(n)]
+        done("Y", regressor(t, joints, qd, v, a, g))
+        H = mass_matrix(t, joints, params)
+        done("H", H)
+        done("G", _column(newton_euler(t, joints, params, zero, zero, zero, g)))
+        h = newton_euler(t, joints, params, qd, qd, zero, g)
+        done("h", _column(h))
+        done("tau", _column(newton_euler(t, joints, params, qd, qd, qdd, g)))
+        done("C", coriolis_matrix(t, joints, params, qd))
+        nominal = [float(sp.sympify(x).subs(desc.quantities)) for link in standard_values(desc) for x in link]
+    else:
+        names = list(desc.parameterization.names)
+        pi = t.array("pi", len(names))
+        nm = NamedMap.of(desc)
+        kept = {s: v for s, v in desc.quantities.items() if s not in nm.keep}
+        with nm.keeping(t):
+            dyn = named_dynamics(t, nm, chain_joints(t, desc, kept), qd, v, a, qdd, g, pi)
+        for name in ("Y", "H", "G", "h", "tau", "C"):
+            done(name, dyn[name])
+        H, h = dyn["H"], [row[0] for row in dyn["h"]]
+        nominal = nm.nominal
+    b = [t.let(x - y) for x, y in zip(tau, h)]
+    done("qdd", _column(ldl_solve(t, H, b)))
+    return RecursiveForms(t, n, names, nominal, seconds)
