@@ -121,3 +121,58 @@ def panda() -> Robot:
 def standard_parameters(model: Any) -> np.ndarray:
     """Pinocchio's dynamic parameters of every body, in its order (m, mc, I about the joint)."""
     return np.concatenate([model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)])
+
+
+# A chain with a prismatic joint along no frame axis, revolute joints about skew axes, joint frames
+# turned by general roll-pitch-yaw angles and the tool on an intermediate link (index 2).
+MIXED = [  # type, origin, rpy, axis, mass, com, inertia about the CoM (xx, yy, zz, xy, xz, yz)
+    ("revolute", (0, 0, 0.1), (0, 0, 0), (0, 0, 1), 3.0, (0.02, -0.01, 0.1), (0.05, 0.04, 0.02, 0.001, -0.002, 0.0005)),
+    ("prismatic", (0.05, 0.02, 0.3), (0.2, -0.3, 0.1), (0.6, 0, 0.8), 1.5, (0.1, 0.02, -0.03), (0.01, 0.02, 0.015, 0.001, 0, -0.001)),
+    ("revolute", (0.3, 0, 0.05), (0, 0.5, -0.4), (0.36, 0.48, 0.8), 1.0, (0.12, 0.01, 0.02), (0.004, 0.01, 0.009, -0.0005, 0.0003, 0.0002)),
+    ("revolute", (0.2, 0.01, 0), (0.3, 0, 0), (0, 1, 0), 0.6, (0.05, 0, 0.01), (0.002, 0.003, 0.0025, 0, 0.0001, 0)),
+]  # fmt: skip
+MIXED_TOOL = (2, (0.1, 0.05, 0.02), (0.1, 0.2, 0.3))
+
+
+def mixed_chain() -> Robot:
+    """MIXED as an ArmDescription and, built joint by joint, as a Pinocchio model (unaligned
+    prismatic and revolute joints), with the tool as an operational frame."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    links = []
+    for k, (kind, origin, rpy, axis, mass, com, (xx, yy, zz, xy, xz, yz)) in enumerate(MIXED):
+        joint = pin.JointModelRevoluteUnaligned if kind == "revolute" else pin.JointModelPrismaticUnaligned
+        placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(origin, dtype=float))
+        jid = model.addJoint(k, joint(np.array(axis, dtype=float)), placement, f"j{k}")
+        I = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        model.appendBodyToJoint(jid, pin.Inertia(mass, np.array(com, dtype=float), I), pin.SE3.Identity())
+        links.append(
+            Link(
+                name=f"j{k}",
+                joint_origin=tuple(exact(x) for x in origin),
+                joint_rpy=tuple(float(x) for x in rpy),
+                joint_axis=tuple(float(x) for x in axis),
+                mass=exact(mass),
+                com=tuple(exact(x) for x in com),
+                inertia={n: exact(x) for n, x in zip(("xx", "yy", "zz", "xy", "xz", "yz"), (xx, yy, zz, xy, xz, yz))},
+                joint_type=kind,
+            )
+        )
+    link, point, rpy = MIXED_TOOL
+    tool = pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(point, dtype=float))
+    frame = model.addFrame(pin.Frame("tool", link + 1, 0, tool, pin.FrameType.OP_FRAME))
+    names = [f"{p}_{i + 1}" for i in range(len(links)) for p in STANDARD]
+    desc = ArmDescription(
+        path=Path("mixed-chain"),
+        name="mixed-chain",
+        title="mixed chain",
+        gravity=9.81,
+        quantities={},
+        links=links,
+        tool_link=link,
+        tool_point=tuple(exact(x) for x in point),
+        parameterization=Parameterization(names=names, expressions=None),
+        tool_rpy=rpy,
+    )
+    return Robot(desc, model, model.createData(), frame)

@@ -7,6 +7,7 @@ in the kept ones.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -80,3 +81,23 @@ def base_parameters(samples: np.ndarray, tol: float = 1e-9) -> BaseParameters:
     K, *_ = np.linalg.lstsq(Yb, samples[:, dependent], rcond=None)
     K[np.abs(K) < 1e-12] = 0.0
     return BaseParameters(independent, dependent, K, zero)
+
+
+def numeric_base_parameters(
+    regressor: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    n: int,
+    count: int = 60,
+    seed: int = 1,
+    tol: float = 1e-9,
+) -> BaseParameters:
+    """The base parameters from a numerical regressor: ``regressor(q, qd, v, a)`` takes (N, n)
+    arrays and returns Y at the N states, (N, n, p). The states are the ones
+    ``regressor_samples`` draws (same generator, same order), so a regressor equal to the symbolic
+    one gives the same result as ``base_parameters(regressor_samples(Y, ...))``, without
+    lambdify."""
+    rng = np.random.default_rng(seed)
+    draws = np.array([[rng.uniform(-np.pi, np.pi, n) for _ in range(4)] for _ in range(count)])
+    Y = np.asarray(regressor(*(draws[:, k, :] for k in range(4))), dtype=float)
+    if Y.ndim != 3 or Y.shape[:2] != (count, n):
+        raise ValueError(f"the regressor returned shape {Y.shape}, expected ({count}, {n}, p)")
+    return base_parameters(Y.reshape(count * n, Y.shape[2]), tol)

@@ -27,10 +27,12 @@ from .spatial import (
     Joint,
     Motion,
     add,
-    cross_force,
+    cross,
     cross_motion,
     inertia_times,
     inertia_to_parent,
+    matvec,
+    rotational,
     scale,
 )
 from .tape import Tape
@@ -63,15 +65,26 @@ def _accelerations(
 
 
 def body_force(t: Tape, p: Sequence[sp.Expr], alpha: Motion, vel: Motion, u: Motion, same: bool) -> Force:
-    """f = I (alpha - 1/2 vel x u) + 1/2 [vel x* (I u) + u x* (I vel)]; with u = vel (``same``)
-    this is I alpha + vel x* (I vel)."""
-    Iv = inertia_times(t, p, vel)
+    """f = I (alpha + 1/2 vel x u) + 1/2 [vel x* (I u) + u x* (I vel)] for a body with standard
+    parameters p = (m, h, I_o), in the form it simplifies to (``same``: u = vel):
+
+        g   = alpha_lin + w x u_lin                       (w, u_w: the angular parts of vel, u)
+        f   = m g + (alpha_ang + w x u_w) x h + u_w x (w x h)
+        n   = h x g + I_o (alpha_ang + 1/2 w x u_w) + 1/2 [w x I_o u_w + u_w x I_o w]
+
+    (with u = vel: f = m g + alpha_ang x h + w x (w x h), n = h x g + I_o alpha_ang + w x I_o w)."""
+    m, h, Io = p[0], list(p[1:4]), rotational(list(p))
+    al, aw, w, ul, uw = alpha[:3], alpha[3:], vel[3:], u[:3], u[3:]
+    g = add(t, al, cross(t, w, ul))
     if same:
-        return add(t, inertia_times(t, p, alpha), cross_force(t, vel, Iv))
-    shifted = add(t, alpha, scale(t, HALF, cross_motion(t, vel, u)))
-    Iu = inertia_times(t, p, u)
-    gyro = add(t, cross_force(t, vel, Iu), cross_force(t, u, Iv))
-    return add(t, inertia_times(t, p, shifted), scale(t, HALF, gyro))
+        lin = add(t, scale(t, m, g), cross(t, aw, h), cross(t, w, cross(t, w, h)))
+        ang = add(t, cross(t, h, g), matvec(t, Io, aw), cross(t, w, matvec(t, Io, w)))
+        return lin + ang
+    wu = cross(t, w, uw)
+    lin = add(t, scale(t, m, g), cross(t, add(t, aw, wu), h), cross(t, uw, cross(t, w, h)))
+    spin = add(t, cross(t, w, matvec(t, Io, uw)), cross(t, uw, matvec(t, Io, w)))
+    ang = add(t, cross(t, h, g), matvec(t, Io, add(t, aw, scale(t, HALF, wu))), scale(t, HALF, spin))
+    return lin + ang
 
 
 def newton_euler(

@@ -27,6 +27,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
 import sympy as sp
 
 from ..describe.arm import ArmDescription
@@ -62,6 +63,10 @@ class RecursiveForms:
 
     def program(self, *names: str) -> Program:
         return self.tape.program(names)
+
+    def regressor_batch(self, q: np.ndarray, qd: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Y at N states, (N, n, p), by the tape's numpy interpreter."""
+        return self.program("Y").evaluate({"q": q, "qd": qd, "v": v, "a": a})["Y"]
 
     def signature(self, *names: str) -> list[str]:
         """The input arrays of a function computing ``names``, in the project's order."""

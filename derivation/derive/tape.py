@@ -50,7 +50,7 @@ class Program:
     outputs: dict[str, sp.Matrix]
     inputs: dict[str, list[sp.Symbol]]  # every array of the tape (whether used or not)
     angles: dict[int, tuple[sp.Symbol, sp.Symbol]]  # joint -> (sin, cos) the program reads
-    used: set[sp.Symbol] = field(default_factory=set)  # input symbols the program reads
+    used: set[sp.Symbol] = field(default_factory=set)  # inputs (and sines, cosines) it reads
 
     def uses(self, array: str) -> bool:
         return bool(set(self.inputs[array]) & self.used) or (
@@ -60,8 +60,10 @@ class Program:
     def ops(self) -> dict[str, int]:
         """Operations as printed: add, mul, div, neg (see printer.count_ops), sin and cos."""
         tally = count_ops([e for _, e in self.steps] + [x for m in self.outputs.values() for x in m])
-        if self.angles:
-            tally["sin"] = tally["cos"] = len(self.angles)
+        for s, c in self.angles.values():
+            for key, x in (("sin", s), ("cos", c)):
+                if x in self.used:
+                    tally[key] = tally.get(key, 0) + 1
         return tally
 
     def evaluate(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -193,5 +195,6 @@ class Tape:
         kept.reverse()
         angles = {i: sc for i, sc in self.angles.items() if sc[0] in needed or sc[1] in needed}
         inputs = {s for syms in self.inputs.values() for s in syms}
+        inputs |= {x for sc in angles.values() for x in sc}
         return Program(kept, outputs, self.inputs, angles, needed & inputs)
 

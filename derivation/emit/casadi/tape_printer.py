@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import casadi as ca
+import numpy as np
 import sympy as sp
 
 from ...derive.tape import Program
@@ -48,3 +49,13 @@ def tape_function(
         entries = [conv(x) for x in m]
         results.append(ca.reshape(ca.vertcat(*entries), m.cols, m.rows).T)
     return ca.Function(name, [args[a] for a in inputs], results, list(inputs), outputs)
+
+
+def evaluate_batch(function: ca.Function, *arrays: np.ndarray) -> np.ndarray:
+    """``function``'s first output at N states at once (CasADi's map): each argument is (N, k), or
+    (k,) for a value shared by all states; returns (N, rows, cols)."""
+    values = [np.asarray(a, dtype=float) for a in arrays]
+    count = max((a.shape[0] for a in values if a.ndim == 2), default=1)
+    cols = [np.tile(a[:, None], (1, count)) if a.ndim == 1 else a.T for a in values]
+    out = np.asarray(function.map(count)(*[ca.DM(c) for c in cols]))
+    return out.reshape(function.size1_out(0), count, function.size2_out(0)).transpose(1, 0, 2)
