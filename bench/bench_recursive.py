@@ -139,7 +139,9 @@ def c_times(desc, forms, seconds: float) -> tuple[dict[str, list[float]], dict]:
         (Path(tmp) / "kernels.c").write_text(c_source(kernels))
         t0 = time.perf_counter()
         strict = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
-        subprocess.run([cc, *strict, "-c", str(Path(tmp) / "kernels.c"), "-o", str(Path(tmp) / "k.o")], check=True)
+        subprocess.run(
+            [cc, *strict, "-c", str(Path(tmp) / "kernels.c"), "-o", str(Path(tmp) / "k.o")], check=True
+        )
         info["compile_seconds"] = time.perf_counter() - t0
         subprocess.run([cc, "-std=c99", "-O2", str(src), "-o", str(exe), "-lm"], check=True)
         out = subprocess.run([str(exe), str(seconds)], check=True, capture_output=True, text=True)
@@ -148,7 +150,9 @@ def c_times(desc, forms, seconds: float) -> tuple[dict[str, list[float]], dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--robot", default="panda")
     parser.add_argument("--seconds", type=float, default=0.3)
     args = parser.parse_args(argv)
@@ -157,7 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     forms = recursive_forms(desc)
     build = time.perf_counter() - t0
     ours, info = c_times(desc, forms, args.seconds)
-    print(f"{args.robot}: {desc.n} joints; tape built in {build:.2f} s, C printed in {info['print_seconds']:.2f} s")
+    print(
+        f"{args.robot}: {desc.n} joints; tape built in {build:.2f} s, "
+        f"C printed in {info['print_seconds']:.2f} s"
+    )
     print("  build seconds per output: " + ", ".join(f"{k} {v:.2f}" for k, v in forms.build_seconds.items()))
     print(f"  C: {info['lines']} lines, gcc -O2 (strict warnings) {info['compile_seconds']:.2f} s")
     for k in info["kernels"]:
@@ -174,8 +181,10 @@ def main(argv: list[str] | None = None) -> int:
         p = theirs[name][0] if theirs else float("nan")
         print(f"  {name:18s} {c * 1e9:8.1f} ns {p * 1e9:8.1f} ns {c / p:7.3f}")
     floor = ours["trig_floor"][0]
-    print(f"  trig floor ({len(forms.program('Y').angles)} sin + cos): {floor * 1e9:.1f} ns; "
-          f"Y / floor = {ours['Y'][0] / floor:.2f}")
+    print(
+        f"  trig floor ({len(forms.program('Y').angles)} sin + cos): {floor * 1e9:.1f} ns; "
+        f"Y / floor = {ours['Y'][0] / floor:.2f}"
+    )
     return 0
 
 

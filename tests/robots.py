@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from coopgen_derive.describe.arm import ArmDescription, Link
 from coopgen_derive.describe.fields import Parameterization
 from coopgen_derive.describe.rotations import exact
@@ -53,7 +52,7 @@ def arm_from_pinocchio(model: Any, name: str, tool_frame: str, path: Path) -> Ar
         kind, axis = joint_kind_axis(model.joints[j])
         placement = model.jointPlacements[j]
         inertia = model.inertias[j]
-        I = inertia.inertia
+        inertia_c = inertia.inertia  # about the CoM, in the joint frame
         links.append(
             Link(
                 name=model.names[j],
@@ -63,12 +62,12 @@ def arm_from_pinocchio(model: Any, name: str, tool_frame: str, path: Path) -> Ar
                 mass=exact(inertia.mass),
                 com=tuple(exact(x) for x in inertia.lever),
                 inertia={
-                    "xx": exact(I[0, 0]),
-                    "yy": exact(I[1, 1]),
-                    "zz": exact(I[2, 2]),
-                    "xy": exact(I[0, 1]),
-                    "xz": exact(I[0, 2]),
-                    "yz": exact(I[1, 2]),
+                    "xx": exact(inertia_c[0, 0]),
+                    "yy": exact(inertia_c[1, 1]),
+                    "zz": exact(inertia_c[2, 2]),
+                    "xy": exact(inertia_c[0, 1]),
+                    "xz": exact(inertia_c[0, 2]),
+                    "yz": exact(inertia_c[1, 2]),
                 },
                 joint_type=kind,
             )
@@ -126,10 +125,14 @@ def standard_parameters(model: Any) -> np.ndarray:
 # A chain with a prismatic joint along no frame axis, revolute joints about skew axes, joint frames
 # turned by general roll-pitch-yaw angles and the tool on an intermediate link (index 2).
 MIXED = [  # type, origin, rpy, axis, mass, com, inertia about the CoM (xx, yy, zz, xy, xz, yz)
-    ("revolute", (0, 0, 0.1), (0, 0, 0), (0, 0, 1), 3.0, (0.02, -0.01, 0.1), (0.05, 0.04, 0.02, 0.001, -0.002, 0.0005)),
-    ("prismatic", (0.05, 0.02, 0.3), (0.2, -0.3, 0.1), (0.6, 0, 0.8), 1.5, (0.1, 0.02, -0.03), (0.01, 0.02, 0.015, 0.001, 0, -0.001)),
-    ("revolute", (0.3, 0, 0.05), (0, 0.5, -0.4), (0.36, 0.48, 0.8), 1.0, (0.12, 0.01, 0.02), (0.004, 0.01, 0.009, -0.0005, 0.0003, 0.0002)),
-    ("revolute", (0.2, 0.01, 0), (0.3, 0, 0), (0, 1, 0), 0.6, (0.05, 0, 0.01), (0.002, 0.003, 0.0025, 0, 0.0001, 0)),
+    ("revolute", (0, 0, 0.1), (0, 0, 0), (0, 0, 1),
+     3.0, (0.02, -0.01, 0.1), (0.05, 0.04, 0.02, 0.001, -0.002, 0.0005)),
+    ("prismatic", (0.05, 0.02, 0.3), (0.2, -0.3, 0.1), (0.6, 0, 0.8),
+     1.5, (0.1, 0.02, -0.03), (0.01, 0.02, 0.015, 0.001, 0, -0.001)),
+    ("revolute", (0.3, 0, 0.05), (0, 0.5, -0.4), (0.36, 0.48, 0.8),
+     1.0, (0.12, 0.01, 0.02), (0.004, 0.01, 0.009, -0.0005, 0.0003, 0.0002)),
+    ("revolute", (0.2, 0.01, 0), (0.3, 0, 0), (0, 1, 0),
+     0.6, (0.05, 0, 0.01), (0.002, 0.003, 0.0025, 0, 0.0001, 0)),
 ]  # fmt: skip
 MIXED_TOOL = (2, (0.1, 0.05, 0.02), (0.1, 0.2, 0.3))
 
@@ -145,8 +148,9 @@ def mixed_chain() -> Robot:
         joint = pin.JointModelRevoluteUnaligned if kind == "revolute" else pin.JointModelPrismaticUnaligned
         placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(origin, dtype=float))
         jid = model.addJoint(k, joint(np.array(axis, dtype=float)), placement, f"j{k}")
-        I = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-        model.appendBodyToJoint(jid, pin.Inertia(mass, np.array(com, dtype=float), I), pin.SE3.Identity())
+        tensor = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        body = pin.Inertia(mass, np.array(com, dtype=float), tensor)
+        model.appendBodyToJoint(jid, body, pin.SE3.Identity())
         links.append(
             Link(
                 name=f"j{k}",
@@ -155,7 +159,10 @@ def mixed_chain() -> Robot:
                 joint_axis=tuple(float(x) for x in axis),
                 mass=exact(mass),
                 com=tuple(exact(x) for x in com),
-                inertia={n: exact(x) for n, x in zip(("xx", "yy", "zz", "xy", "xz", "yz"), (xx, yy, zz, xy, xz, yz))},
+                inertia={
+                    n: exact(x)
+                    for n, x in zip(("xx", "yy", "zz", "xy", "xz", "yz"), (xx, yy, zz, xy, xz, yz))
+                },
                 joint_type=kind,
             )
         )

@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import robots
-
 from coopgen_derive.derive.recursive import recursive_forms
 from coopgen_derive.derive.tape_compact import compact
 from coopgen_derive.describe.arm import load_arm
@@ -52,16 +51,26 @@ def build(tmp: Path, name: str, shrink: bool, trig: str = "compute"):
     kernels = []
     for kname, outs in KERNELS:
         prog = forms.program(*outs)
-        kernels.append((kname, outs, c_kernel(compact(prog) if shrink else prog, kname, forms.signature(*outs), outs, trig)))
+        kernels.append(
+            (
+                kname,
+                outs,
+                c_kernel(compact(prog) if shrink else prog, kname, forms.signature(*outs), outs, trig),
+            )
+        )
     source = c_source([k for _, _, k in kernels])
     src, lib = tmp / f"{name}.c", tmp / f"lib{name}.so"
     src.write_text(source)
-    run = subprocess.run(["cc", *STRICT, "-shared", "-fPIC", str(src), "-o", str(lib), "-lm"], capture_output=True, text=True)
+    run = subprocess.run(
+        ["cc", *STRICT, "-shared", "-fPIC", str(src), "-o", str(lib), "-lm"], capture_output=True, text=True
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     return forms, kernels, source, ctypes.CDLL(str(lib))
 
 
-def call(lib, kname: str, forms, ins: list[np.ndarray], outs: list[str], trig_arrays=None) -> list[np.ndarray]:
+def call(
+    lib, kname: str, forms, ins: list[np.ndarray], outs: list[str], trig_arrays=None
+) -> list[np.ndarray]:
     prog = forms.program(*outs)
     buffers = [np.zeros(prog.outputs[o].rows * prog.outputs[o].cols) for o in outs]
     args = [np.ascontiguousarray(x, dtype=float) for x in (trig_arrays or []) + ins]
@@ -79,7 +88,16 @@ def inputs(forms, rng) -> dict[str, np.ndarray]:
     return out
 
 
-@pytest.mark.parametrize(("name", "shrink"), [("panda", False), ("mixed_chain", False), ("paper-arm", True), ("paper-arm", False), ("planar-2link", True)])
+@pytest.mark.parametrize(
+    ("name", "shrink"),
+    [
+        ("panda", False),
+        ("mixed_chain", False),
+        ("paper-arm", True),
+        ("paper-arm", False),
+        ("planar-2link", True),
+    ],
+)
 def test_c_kernels_compile_strictly_and_equal_casadi(tmp_path, name, shrink):
     forms, kernels, source, lib = build(tmp_path, name, shrink)
     rng = np.random.default_rng(5)
@@ -103,7 +121,10 @@ def test_c_kernels_compile_strictly_and_equal_casadi(tmp_path, name, shrink):
             calls = len(re.findall(rf"\b(?:sin|cos)\(q\[{i}\]\)", body))
             assert calls <= 2 and (calls > 0) == (i in angles), (kname, i, calls)
         assert len(re.findall(r"\b(?:sin|cos)\(", body)) <= 2 * len(angles)
-    print(f"\n{name} ({'compacted' if shrink else 'as recursed'}): {source.count(chr(10))} lines, worst {worst:.1e}")
+    print(
+        f"\n{name} ({'compacted' if shrink else 'as recursed'}): {source.count(chr(10))} lines, "
+        f"worst {worst:.1e}"
+    )
     if name == "panda":
         assert source.count("\n") < 5000
 
@@ -125,5 +146,7 @@ def test_one_line_per_step_without_fusion():
     temporaries = [line for line in kernel.body if line.startswith("const double t")]
     written = [line for line in kernel.body if line.startswith("H[")]
     # every step is a temporary, except the ones an output entry alone reads (assigned directly)
-    assert len(temporaries) + sum(1 for line in written if not re.fullmatch(r"H\[\d+\] = -?t\d+;", line)) >= len(prog.steps)
+    assert len(temporaries) + sum(
+        1 for line in written if not re.fullmatch(r"H\[\d+\] = -?t\d+;", line)
+    ) >= len(prog.steps)
     assert len(temporaries) <= len(prog.steps)

@@ -19,7 +19,6 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
-
 from coopgen_derive.derive.recursive import recursive_forms
 from coopgen_derive.derive.system import derive_arm
 from coopgen_derive.describe.arm import load_arm
@@ -46,7 +45,9 @@ class Ring:
         gens += sorted((s for syms in forms.tape.inputs.values() for s in syms), key=str)
         self.R, *G = sp.ring(gens, domain, order=sp.lex)
         self.env: dict[sp.Basic, object] = dict(zip(gens, G))
-        self.ideal = [self.env[s] ** 2 + self.env[c] ** 2 - 1 for s, c in (forms.tape.angle(i) for i in range(forms.n))]
+        self.ideal = [
+            self.env[s] ** 2 + self.env[c] ** 2 - 1 for s, c in (forms.tape.angle(i) for i in range(forms.n))
+        ]
         for sym, e in prog.steps:
             self.env[sym] = self.convert(e).rem(self.ideal)
 

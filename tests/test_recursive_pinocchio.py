@@ -18,7 +18,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import robots
-
 from coopgen_derive.derive.recursive import recursive_forms
 from coopgen_derive.emit.casadi.tape_printer import evaluate_batch, tape_function
 
@@ -59,7 +58,9 @@ def pinocchio_values(robot, q, qd, v, a, tau) -> dict[str, np.ndarray]:
         out["J"].append(pin.computeFrameJacobian(m, d, x, fid, pin.LOCAL_WORLD_ALIGNED).copy())
         pin.forwardKinematics(m, d, x, xd, np.zeros_like(xd))
         pin.updateFramePlacements(m, d)
-        out["Jdot_qd"].append(pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).vector.copy())
+        out["Jdot_qd"].append(
+            pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).vector.copy()
+        )
         out["p"].append(d.oMf[fid].translation.copy())
         out["R"].append(d.oMf[fid].rotation.copy())
     return {k: np.array(v_) for k, v_ in out.items()}
@@ -94,13 +95,18 @@ def test_recursive_forms_agree_with_pinocchio(name):
         "R": ev("R", q),
     }
     theirs = pinocchio_values(robot, q, qd, v, a, tau)
+    assert forms.forward_dynamics["method"] == "LDL^T of H"  # fewer operations at these sizes
+    ours["qdd_aba"] = ev("qdd_aba", q, qd, tau, pi)[:, :, 0]  # the other way, written too
+    theirs["qdd_aba"] = theirs["qdd"]
     worst = {k: relative(ours[k], theirs[k]) for k in ours}
     # The Slotine-Li regressor with two velocities: Y(q, q', v, a) pi = H a + C(q, q') v + G.
     Y2 = ev("Y", q, qd, v, a)
     rhs = np.einsum("nij,nj->ni", theirs["H"], a) + np.einsum("nij,nj->ni", theirs["C"], v) + theirs["G"]
     worst["Y(v) pi"] = relative(Y2 @ pi, rhs)
     worst["Y pi - rnea"] = relative(ours["Y"] @ pi, theirs["tau"])
-    print(f"\n{name} vs Pinocchio, worst relative error: " + ", ".join(f"{k} {x:.1e}" for k, x in worst.items()))
+    print(
+        f"\n{name} vs Pinocchio, worst relative error: " + ", ".join(f"{k} {x:.1e}" for k, x in worst.items())
+    )
     assert max(worst.values()) <= TOL, worst
 
 

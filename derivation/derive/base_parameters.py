@@ -94,10 +94,17 @@ def numeric_base_parameters(
     arrays and returns Y at the N states, (N, n, p). The states are the ones
     ``regressor_samples`` draws (same generator, same order), so a regressor equal to the symbolic
     one gives the same result as ``base_parameters(regressor_samples(Y, ...))``, without
-    lambdify."""
+    lambdify.
+
+    The stacked samples S are first compressed to the triangular factor R of S = Q R: R has S's
+    column norms and singular values for every subset of columns and the same least-squares
+    solutions, so the greedy search decides alike, on a p x p matrix instead of (count n) x p."""
     rng = np.random.default_rng(seed)
     draws = np.array([[rng.uniform(-np.pi, np.pi, n) for _ in range(4)] for _ in range(count)])
     Y = np.asarray(regressor(*(draws[:, k, :] for k in range(4))), dtype=float)
     if Y.ndim != 3 or Y.shape[:2] != (count, n):
         raise ValueError(f"the regressor returned shape {Y.shape}, expected ({count}, {n}, p)")
-    return base_parameters(Y.reshape(count * n, Y.shape[2]), tol)
+    samples = Y.reshape(count * n, Y.shape[2])
+    if samples.shape[0] > samples.shape[1]:
+        samples = np.linalg.qr(samples, mode="r")
+    return base_parameters(samples, tol)

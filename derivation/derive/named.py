@@ -56,7 +56,9 @@ class NamedMap:
         names = desc.parameterization.names
         assert exprs is not None
         quantities = set(desc.quantities)
-        keep = frozenset(s for link in desc.links for x in link.joint_origin for s in sp.sympify(x).free_symbols)
+        keep = frozenset(
+            s for link in desc.links for x in link.joint_origin for s in sp.sympify(x).free_symbols
+        )
         pi_monos = [monomials(e, quantities) for e in exprs]
         for name, monos in zip(names, pi_monos):
             if any(not c.is_number for c in monos.values()):

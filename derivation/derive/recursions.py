@@ -5,15 +5,18 @@ LDL^T factor for forward dynamics.
 The two-velocity recursion. With v_i = J_i q' and u_i = J_i v the body velocities from q' and from
 v, the Christoffel-consistent factorisation of Echeandia & Wensing (2021), for chains of one-DoF
 joints, is C(q, q') = sum_i J_i^T (I_i J'_i + B_i(v_i) J_i) with
-B(I, v) u = 1/2 [v x* (I u) - I (v x u) + u x* (I v)]. So H a + C v + G = sum_i J_i^T f_i with
+B(I, v) u = 1/2 [v x* (I u) - I (v x u) + u x* (I v)], all in base coordinates. In body i's own
+coordinates the derivative of the Jacobian gains a term, (J'_i)_base seen in body i = J'_i + v_i x J_i,
+so H a + C v + G = sum_i J_i^T f_i with, in body coordinates,
 
     alpha_i = X_i alpha_parent + S_i a_i + (X_i u_parent) x S_i q'_i      (J_i a + J'_i v - a_g)
-    f_i     = I_i (alpha_i - 1/2 v_i x u_i) + 1/2 [v_i x* (I_i u_i) + u_i x* (I_i v_i)]
+    f_i     = I_i (alpha_i + 1/2 v_i x u_i) + 1/2 [v_i x* (I_i u_i) + u_i x* (I_i v_i)]
 
 and the joint torques are the projections of the forces summed from the tip down. With v = q'
-this is ordinary Newton-Euler (f_i = I_i alpha_i + v_i x* I_i v_i). f_i is linear in body i's ten
-parameters, so column k of the regressor is f_i at the unit parameter vector e_k, projected on
-joint j's motion seen in body i (S_j^(i) = X_i ... X_{j+1} S_j).
+this is ordinary Newton-Euler (f_i = I_i alpha_i + v_i x* I_i v_i). The tests hold C to the
+Lagrangian derivation's Christoffel C symbolically and to Pinocchio's computeCoriolisMatrix. f_i is
+linear in body i's ten parameters, so column k of the regressor is f_i at the unit parameter vector
+e_k, projected on joint j's motion seen in body i (S_j^(i) = X_i ... X_{j+1} S_j).
 """
 
 from __future__ import annotations

@@ -53,9 +53,7 @@ class Program:
     used: set[sp.Symbol] = field(default_factory=set)  # inputs (and sines, cosines) it reads
 
     def uses(self, array: str) -> bool:
-        return bool(set(self.inputs[array]) & self.used) or (
-            array == "q" and bool(self.angles)
-        )
+        return bool(set(self.inputs[array]) & self.used) or (array == "q" and bool(self.angles))
 
     def ops(self) -> dict[str, int]:
         """Operations as printed: add, mul, div, neg (see printer.count_ops), sin and cos."""
@@ -197,4 +195,3 @@ class Tape:
         inputs = {s for syms in self.inputs.values() for s in syms}
         inputs |= {x for sc in angles.values() for x in sc}
         return Program(kept, outputs, self.inputs, angles, needed & inputs)
-

@@ -81,12 +81,18 @@ def c_kernel(
     trig_symbols = {x for sc in program.angles.values() for x in sc}
     missing = sorted(str(s) for s in program.used - trig_symbols if s not in names)
     if missing:
-        raise ValueError(f"{name}: the program reads {missing[0]}, which is not among the inputs {list(inputs)}")
+        raise ValueError(
+            f"{name}: the program reads {missing[0]}, which is not among the inputs {list(inputs)}"
+        )
     body: list[str] = []
     for i, (s, c) in sorted(program.angles.items()):
         if trig == "compute":
             names[s], names[c] = f"s{i}", f"c{i}"
-            pair = [f"{x}{i} = {f}(q[{i}])" for x, f, sym in (("s", "sin", s), ("c", "cos", c)) if sym in program.used]
+            pair = [
+                f"{x}{i} = {f}(q[{i}])"
+                for x, f, sym in (("s", "sin", s), ("c", "cos", c))
+                if sym in program.used
+            ]
             body.append("const double " + ", ".join(pair) + ";")
         else:
             names[s], names[c] = f"s[{i}]", f"c[{i}]"
@@ -99,7 +105,9 @@ def c_kernel(
     if program.angles and trig == "compute":
         read.add("q")
     elif program.angles:
-        read |= {x for x, k in (("s", 0), ("c", 1)) if any(sc[k] in program.used for sc in program.angles.values())}
+        read |= {
+            x for x, k in (("s", 0), ("c", 1)) if any(sc[k] in program.used for sc in program.angles.values())
+        }
     unused = [p.split("*")[1] for p in params if p.startswith("const") and p.split("*")[1] not in read]
     body = [f"(void){u};" for u in unused] + body
     return CKernel(name, params, body, program.ops())

@@ -39,7 +39,9 @@ def tape_function(
             symbols[s], symbols[c] = ca.sin(args["q"][i]), ca.cos(args["q"][i])
     missing = sorted(str(s) for s in program.used if s not in symbols)
     if missing:
-        raise ValueError(f"{name}: the program reads {missing[0]}, which is not among the inputs {list(inputs)}")
+        raise ValueError(
+            f"{name}: the program reads {missing[0]}, which is not among the inputs {list(inputs)}"
+        )
     conv = SympyToCasadi(symbols)
     for sym, e in program.steps:
         conv.memo[sym] = conv(e)
