@@ -171,24 +171,6 @@ def mass_matrix(t: Tape, joints: Sequence[Joint], params: Sequence[Sequence[sp.E
     return H
 
 
-def mass_matrix_by_jacobians(
-    t: Tape, joints: Sequence[Joint], params: Sequence[Sequence[sp.Expr]]
-) -> list[list[sp.Expr]]:
-    """H = sum_i J_i^T I_i J_i from the body Jacobians' columns (an alternative to CRBA)."""
-    n = len(joints)
-    cols = jacobian_columns(t, joints)
-    terms: dict[tuple[int, int], list[sp.Expr]] = {(j, k): [] for j in range(n) for k in range(j, n)}
-    for i in range(n):
-        momenta = [inertia_times(t, params[i], cols[i][k]) for k in range(i + 1)]
-        for j in range(i + 1):
-            for k in range(j, i + 1):
-                terms[j, k].append(t.dot(cols[i][j], momenta[k]))
-    H = [[sp.Integer(0)] * n for _ in range(n)]
-    for (j, k), xs in terms.items():
-        H[j][k] = H[k][j] = t.sum(xs)
-    return H
-
-
 def coriolis_matrix(
     t: Tape, joints: Sequence[Joint], params: Sequence[Sequence[sp.Expr]], qd: Sequence[sp.Expr]
 ) -> list[list[sp.Expr]]:

@@ -52,9 +52,6 @@ class Program:
     angles: dict[int, tuple[sp.Symbol, sp.Symbol]]  # joint -> (sin, cos) the program reads
     used: set[sp.Symbol] = field(default_factory=set)  # inputs (and sines, cosines) it reads
 
-    def uses(self, array: str) -> bool:
-        return bool(set(self.inputs[array]) & self.used) or (array == "q" and bool(self.angles))
-
     def ops(self) -> dict[str, int]:
         """Operations as printed: add, mul, div, neg (see printer.count_ops), sin and cos."""
         tally = count_ops([e for _, e in self.steps] + [x for m in self.outputs.values() for x in m])
@@ -160,9 +157,6 @@ class Tape:
             coeff, mono = term.as_independent(*self.keep, as_Add=False)
             parts[mono] = parts.get(mono, sp.Integer(0)) + coeff
         return sp.Add(*[mono * self._let(c) for mono, c in parts.items()])
-
-    def sum(self, terms: Iterable[sp.Expr]) -> sp.Expr:
-        return self.let(sp.Add(*terms))
 
     def dot(self, a: Iterable[sp.Expr], b: Iterable[sp.Expr]) -> sp.Expr:
         return self.let(sp.Add(*[x * y for x, y in zip(a, b)]))

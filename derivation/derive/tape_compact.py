@@ -5,7 +5,9 @@ expansion cancels what the recursion computes and then subtracts; beyond a few j
 grows without bound, so it is tried only for programs of at most three joint angles while the
 composed expressions stay small.
 
-``compact(program)`` returns whichever of the two needs fewer operations.
+``shared(program)`` runs sympy's CSE over a program's steps (products that several steps compute
+inside their expressions, which the tape's exact-match sharing does not see); ``compact(program)``
+returns whichever of the program, its shared form and its expanded form needs fewest operations.
 """
 
 from __future__ import annotations
@@ -128,13 +130,40 @@ def expanded(program: Program, limit: int = NODE_LIMIT) -> Program | None:
     return best
 
 
+def shared(program: Program) -> Program:
+    """The program with sympy's CSE over its steps: a product that several steps compute inside
+    their expressions becomes one step, placed before its first use."""
+    exprs = [e for _, e in program.steps] + [sp.sympify(x) for m in program.outputs.values() for x in m]
+    fresh = sp.numbered_symbols("x", cls=sp.Symbol, real=True)
+    replacements, reduced = sp.cse(exprs, symbols=fresh, order="none", list=True)
+    pending = dict(replacements)
+    tape = Tape()
+    tape.inputs, tape.angles = program.inputs, dict(program.angles)
+    rename: dict[sp.Basic, sp.Expr] = {}
+
+    def write(e: sp.Expr) -> sp.Expr:
+        for sym in sorted(e.free_symbols & pending.keys(), key=str):
+            if sym not in rename:
+                rename[sym] = write(pending[sym])
+        return tape.let(e.xreplace(rename))
+
+    for (sym, _), e in zip(program.steps, reduced):
+        rename[sym] = write(e)
+    k = len(program.steps)
+    for name, m in program.outputs.items():
+        tape.output(name, sp.Matrix(m.rows, m.cols, [write(x) for x in reduced[k : k + len(m)]]))
+        k += len(m)
+    return tape.program(program.outputs)
+
+
 def cost(program: Program) -> int:
     return sum(program.ops().values())
 
 
 def compact(program: Program, limit: int = NODE_LIMIT) -> Program:
-    """The program as recursed or expanded, whichever needs fewer operations."""
+    """The cheapest of the program as recursed, with CSE over its steps, and expanded."""
+    candidates = [program, shared(program)]
     other = expanded(program, limit)
-    if other is not None and cost(other) < cost(program):
-        return other
-    return program
+    if other is not None:
+        candidates.append(other)
+    return min(candidates, key=cost)
