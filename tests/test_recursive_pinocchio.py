@@ -12,6 +12,7 @@ free motion under forward dynamics conserves energy.
 from __future__ import annotations
 
 from functools import cache
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -19,6 +20,7 @@ import pinocchio as pin
 import pytest
 import robots
 from coopgen_derive.derive.recursive import recursive_forms
+from coopgen_derive.describe.arm import load_arm
 from coopgen_derive.emit.casadi.tape_printer import evaluate_batch, tape_function
 
 STATES = 1000
@@ -28,9 +30,11 @@ ROBOTS = ["ur5", "panda", "mixed_chain"]
 
 @cache
 def setup(name: str):
-    robot = getattr(robots, name)()
-    forms = recursive_forms(robot.desc)
-    return robot, forms
+    if name in ROBOTS:
+        robot = getattr(robots, name)()
+        return robot, recursive_forms(robot.desc)
+    desc = load_arm(Path(__file__).resolve().parent.parent / "derivation" / "models" / f"{name}.toml")
+    return robots.Robot(desc, None, None, -1), recursive_forms(desc)
 
 
 @cache
@@ -110,7 +114,7 @@ def test_recursive_forms_agree_with_pinocchio(name):
     assert max(worst.values()) <= TOL, worst
 
 
-@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("name", [*ROBOTS, "paper-arm", "general-3dof"])
 def test_hdot_minus_2c_is_skew(name):
     robot, forms = setup(name)
     n = robot.desc.n

@@ -37,6 +37,7 @@ import sympy as sp
 
 from ..describe.arm import ArmDescription
 from .articulated import forward_dynamics_aba
+from .base_parameters import BaseParameters, numeric_base_parameters
 from .dynamics import standard_values
 from .named import NamedMap, named_dynamics
 from .recursions import coriolis_matrix, ldl_solve, mass_matrix, newton_euler, regressor
@@ -78,6 +79,10 @@ class RecursiveForms:
     def regressor_batch(self, q: np.ndarray, qd: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Y at N states, (N, n, p), by the tape's numpy interpreter."""
         return self.program("Y").evaluate({"q": q, "qd": qd, "v": v, "a": a})["Y"]
+
+    def base_parameters(self) -> BaseParameters:
+        """The identifiable combinations of pi, from the regressor at the derivation's sample states."""
+        return numeric_base_parameters(self.regressor_batch, self.n)
 
     def signature(self, *names: str) -> list[str]:
         """The input arrays of a function computing ``names``, in the project's order."""

@@ -96,12 +96,31 @@ def _nested(e: sp.Expr, groups: list[list[sp.Symbol]]) -> sp.Expr:
     return sp.Add(*[key * _nested(coeff, groups[1:]) for key, coeff in parts.items()])
 
 
-def _program(program: Program, flat: list[sp.Expr]) -> Program:
+def _angle_bases(program: Program, flat: list[sp.Expr]):
+    """(prefix, exprs): the outputs in s_i, c_i, and, for each two joints the program reads one after
+    the other, in s_i, c_i and the sine and cosine of q_i + q_j (or q_i - q_j), which ``prefix``
+    computes from the joints' own: the arm's orientation after two parallel joints is a function of
+    the sum alone, so terms that need several products of c_i, c_j are one product of the sum's."""
+    yield [], flat
+    joints = sorted(program.angles)
+    for i, j in zip(joints, joints[1:]):
+        (si, ci), (sj, cj) = program.angles[i], program.angles[j]
+        for sign in (1, -1):
+            S, C = sp.Symbol(f"S{i}_{j}_{sign}", real=True), sp.Symbol(f"C{i}_{j}_{sign}", real=True)
+            prefix = [(S, si * cj + sign * ci * sj), (C, ci * cj - sign * si * sj)]
+            # q_j = sign (theta - q_i) with theta = q_i + sign q_j
+            sub = {cj: C * ci + S * si, sj: sign * (S * ci - C * si)}
+            sin = [s for k, (s, _) in program.angles.items() if k != j] + [S]
+            cos = [c for k, (_, c) in program.angles.items() if k != j] + [C]
+            yield prefix, [trig_normal_form(e.xreplace(sub), sin, cos, []) for e in flat]
+
+
+def _program(program: Program, flat: list[sp.Expr], prefix: list[tuple[sp.Symbol, sp.Expr]]) -> Program:
     tape = Tape()
     tape.inputs, tape.angles = program.inputs, dict(program.angles)
+    rename: dict[sp.Basic, sp.Expr] = {sym: tape.let(e) for sym, e in prefix}
     fresh = sp.numbered_symbols("x", cls=sp.Symbol, real=True)
     replacements, reduced = sp.cse(flat, symbols=fresh, order="canonical", list=True)
-    rename: dict[sp.Basic, sp.Expr] = {}
     for sym, sub in replacements:
         rename[sym] = tape.let(sub.xreplace(rename))
     k = 0
@@ -113,9 +132,10 @@ def _program(program: Program, flat: list[sp.Expr]) -> Program:
 
 
 def expanded(program: Program, limit: int = NODE_LIMIT) -> Program | None:
-    """The program's outputs expanded, collected and CSE'd, as a program over the same inputs (the
-    cheapest of the collection orders: nested by input array in every order, all arrays at once, or
-    none); None when the expansion would pass ``limit`` tree nodes."""
+    """The program's outputs expanded, collected and CSE'd, as a program over the same inputs: the
+    cheapest over the trigonometric bases (``_angle_bases``) and the collection orders (nested by
+    input array in every order, all arrays at once, or none); None when the expansion would pass
+    ``limit`` tree nodes."""
     flat = _composed(program, limit)
     if flat is None:
         return None
@@ -123,10 +143,11 @@ def expanded(program: Program, limit: int = NODE_LIMIT) -> Program | None:
     arrays = [a for a in arrays if a]
     orders = [list(p) for p in itertools.permutations(arrays)] if len(arrays) <= 4 else [arrays]
     best = None
-    for groups in [*orders, [sum(arrays, [])], []]:
-        candidate = _program(program, [_nested(e, groups) for e in flat])
-        if best is None or cost(candidate) < cost(best):
-            best = candidate
+    for prefix, exprs in _angle_bases(program, flat):
+        for groups in [*orders, [sum(arrays, [])], []]:
+            candidate = _program(program, [_nested(e, groups) for e in exprs], prefix)
+            if best is None or cost(candidate) < cost(best):
+                best = candidate
     return best
 
 
