@@ -14,6 +14,7 @@ import sympy as sp
 from coopgen_derive.derive.base_parameters import numeric_base_parameters
 from coopgen_derive.derive.recursive import recursive_forms
 from coopgen_derive.derive.tape import Tape
+from coopgen_derive.derive.tape_compact import compact, cost, shared
 from coopgen_derive.describe.arm import ArmDescription, Link, load_arm, parse_arm
 from coopgen_derive.describe.fields import DescriptionError, Parameterization, read_toml
 from coopgen_derive.describe.rotations import exact
@@ -188,3 +189,38 @@ def test_panda_base_parameters():
     # the dependent columns are the kept ones times K, in Pinocchio's regressor too
     residual = Yp[:, base.dependent] - Yp[:, base.independent] @ base.K
     assert np.abs(residual).max() <= 1e-9 * np.abs(Yp).max()
+
+
+# --- compaction -------------------------------------------------------------------------------
+def random_inputs(forms, count: int, seed: int) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    values = {k: rng.uniform(-3, 3, (count, forms.n)) for k in ("q", "qd", "v", "a", "qdd", "tau")}
+    values["pi"] = np.tile(forms.nominal, (count, 1)) * rng.uniform(0.5, 1.5, (count, len(forms.nominal)))
+    return values
+
+
+@pytest.mark.parametrize("name", ["paper-arm", "planar-2link"])
+def test_compaction_keeps_the_values_and_never_costs_more(name):
+    forms = recursive_forms(load_arm(MODELS / f"{name}.toml"))
+    values = random_inputs(forms, 20, 4)
+    chose_expanded = False
+    for output in ("H", "C", "G", "Y", "tau", "J", "Jdot_qd"):
+        prog = forms.program(output)
+        small = compact(prog)
+        assert cost(small) <= cost(prog)
+        chose_expanded |= cost(small) < cost(shared(prog))
+        a, b = prog.evaluate(values)[output], small.evaluate(values)[output]
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max(), output
+    assert chose_expanded  # at two or three joints the expansion wins somewhere
+
+
+def test_shared_steps_keep_the_values():
+    robot = robots.panda()
+    forms = recursive_forms(robot.desc)
+    values = random_inputs(forms, 10, 5)
+    for output in ("Y", "qdd"):
+        prog = forms.program(output)
+        fewer = shared(prog)
+        assert cost(fewer) < cost(prog)
+        a, b = prog.evaluate(values)[output], fewer.evaluate(values)[output]
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max(), output

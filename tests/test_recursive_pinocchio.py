@@ -167,3 +167,35 @@ def test_free_motion_conserves_energy(name):
     print(f"\n{name}: energy drift over 0.5 s {drift:.2e} J (kinetic energy now {kinetic:.2f} J)")
     assert kinetic > 0.1  # the arm moved
     assert drift <= 1e-8 * max(1.0, abs(e0))
+
+
+@pytest.mark.parametrize("name", ["paper-arm", "general-3dof", "planar-2link"])
+def test_shipped_descriptions_agree_with_their_pinocchio_twins(name, pinocchio_arm):
+    """The named parameterisations too: H, C, G, inverse and forward dynamics at the nominal
+    parameters, and Y(q, q', q', q'') pi = rnea."""
+    _, forms = setup(name)
+    arm = pinocchio_arm(name)
+    m, d = arm.model, arm.data
+    n = forms.n
+    q, qd, v, a, tau = states(n, 9)
+    pi = np.asarray(forms.nominal)
+    ours = {
+        "H": evaluate_batch(function(name, "H"), q, pi),
+        "C": evaluate_batch(function(name, "C"), q, qd, pi),
+        "G": evaluate_batch(function(name, "G"), q, pi)[:, :, 0],
+        "tau": evaluate_batch(function(name, "tau"), q, qd, a, pi)[:, :, 0],
+        "qdd": evaluate_batch(function(name, "qdd"), q, qd, tau, pi)[:, :, 0],
+    }
+    ours["Y pi"] = evaluate_batch(function(name, "Y"), q, qd, qd, a) @ pi
+    theirs: dict[str, list] = {k: [] for k in ours}
+    for x, xd, xa, xt in zip(q, qd, a, tau):
+        H = pin.crba(m, d, x)
+        theirs["H"].append(np.triu(H) + np.triu(H, 1).T)
+        theirs["C"].append(pin.computeCoriolisMatrix(m, d, x, xd).copy())
+        theirs["G"].append(pin.computeGeneralizedGravity(m, d, x).copy())
+        theirs["tau"].append(pin.rnea(m, d, x, xd, xa).copy())
+        theirs["qdd"].append(pin.aba(m, d, x, xd, xt).copy())
+    theirs["Y pi"] = theirs["tau"]
+    worst = {k: relative(ours[k], np.array(theirs[k])) for k in ours}
+    print(f"\n{name} vs its Pinocchio twin: " + ", ".join(f"{k} {x:.1e}" for k, x in worst.items()))
+    assert max(worst.values()) <= TOL, worst
