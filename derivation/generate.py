@@ -23,11 +23,12 @@ from importlib import metadata
 from pathlib import Path
 
 from .derive.closed_chain import derive_cooperative
-from .derive.system import DerivedSystem, derive_arm
+from .derive.system import DerivedSystem, derive_arm, with_lagrangian
 from .describe.arm import ArmDescription, load_arm
 from .describe.fields import DescriptionError
 from .describe.files import description_kind, read_toml
 from .describe.urdf import load_urdf
+from .describe.urdf_reference import PackageMissing, load_urdf_reference
 from .emit.c import render as emit_c
 from .emit.casadi import functions as emit_casadi
 from .output import Fault, install_folder, no_fault, recover, remove_folder, staging_folder, write_file
@@ -94,6 +95,9 @@ def derive(path: Path, derived: dict[str, DerivedSystem], urdf: UrdfSelection | 
     if is_urdf(path):
         return derive_arm((urdf or UrdfSelection()).load(path))
     kind = kind_of(path)
+    if kind == "urdf":  # a URDF an installed package ships, and the chain to take
+        ref = load_urdf_reference(path)
+        return derive_arm(UrdfSelection(ref.base, ref.tip, ref.locks, ref.name).load(ref.locate()))
     if kind == "arm":
         return derive_arm(load_arm(path))
     if kind == "cooperative":
@@ -103,7 +107,7 @@ def derive(path: Path, derived: dict[str, DerivedSystem], urdf: UrdfSelection | 
 
 def ordered(paths: list[Path]) -> list[Path]:
     """Arms before the cooperative systems that use them."""
-    return sorted(paths, key=lambda p: (kind_of(p) != "arm", p.name))
+    return sorted(paths, key=lambda p: (kind_of(p) == "cooperative", p.name))
 
 
 def derivation_digest() -> str:
@@ -130,6 +134,9 @@ def inputs_digest(path: Path, derivation: str, urdf: UrdfSelection | None = None
     h.update(path.read_bytes())
     if is_urdf(path):
         h.update(repr(urdf or UrdfSelection()).encode())
+        return h.hexdigest()
+    if kind_of(path) == "urdf":
+        h.update(load_urdf_reference(path).locate().read_bytes())
         return h.hexdigest()
     if kind_of(path) == "cooperative":
         arms = read_toml(path)[0].get("arms", [])
@@ -161,11 +168,13 @@ def _read_index(out: Path) -> dict:
 
 
 def _arms_of(sys_: DerivedSystem, derived: dict[str, DerivedSystem]) -> None:
-    """A finisher reads a cooperative system's arms: derive any this run reused."""
+    """A finisher reads a cooperative system's arms in their Lagrangian forms: derive any this run
+    reused, and give those it derived their Lagrangian forms."""
     for arm in sys_.extra.get("cooperative", {}).get("arms", []):
         if arm["system"] not in derived and sys_.path is not None:
             path = sys_.path.parent / arm["description"]
             derived[arm["system"]] = derive(path, derived)
+        derived[arm["system"]] = with_lagrangian(derived[arm["system"]])
 
 
 def generate(
@@ -191,7 +200,13 @@ def generate(
     staged: list[tuple[Path, Path]] = []
     try:
         for path in ordered(models):
-            inputs = inputs_digest(path, digest, urdf)
+            try:
+                inputs = inputs_digest(path, digest, urdf)
+            except PackageMissing as exc:
+                if _name_in(old_index, path) is None:
+                    raise
+                log(f"  {_name_in(old_index, path)}: kept as generated before ({exc})")
+                continue
             t0 = time.perf_counter()
             sys_ = derive_or_reuse(path, inputs, old_index, out, derived, urdf)
             if sys_ is None:

@@ -88,13 +88,16 @@ def _states(model: coopgen.Model, rng: np.random.Generator) -> dict[str, np.ndar
 @pytest.fixture(scope="module")
 def derived() -> dict[str, object]:
     """The DerivedSystem of every generated system, derived afresh."""
+    from coopgen_derive.derive.system import with_lagrangian
     from coopgen_derive.generate import derive, ordered
 
     out: dict[str, object] = {}
     paths = {p.stem: p for p in MODELS.glob("*.toml")}
     for path in ordered([paths[s] for s in SYSTEMS if s in paths]):
         system = derive(path, out)
-        out[system.name] = system
+        # the Lagrangian oracle too, where it is quick (3 joints): the C and CasADi are printed
+        # from the recursive forms, so this compares two derivations
+        out[system.name] = with_lagrangian(system) if system.forms is not None and system.n <= 3 else system
     return out
 
 

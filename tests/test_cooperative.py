@@ -26,7 +26,7 @@ STATES = 1000
 
 @pytest.fixture(scope="module")
 def arm():
-    return derive_arm(load_arm(MODELS / "paper-arm.toml"), "derivation/models/paper-arm.toml")
+    return derive_arm(load_arm(MODELS / "paper-arm.toml"), lagrangian=True)
 
 
 @pytest.fixture(scope="module")

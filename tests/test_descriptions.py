@@ -372,5 +372,8 @@ def test_description_kind(tmp_path):
     (tmp_path / "nokind.toml").write_text("name = 'x'\n")
     assert description_kind(tmp_path / "nokind.toml") == "arm"
     (tmp_path / "robot.toml").write_text("kind = 'robot'\n")
-    with pytest.raises(DescriptionError, match=r"robot\.toml: field 'kind' = 'robot': expected 'arm' or"):
+    assert description_kind(MODELS / "ur5.toml") == "urdf"
+    with pytest.raises(
+        DescriptionError, match=r"robot\.toml: field 'kind' = 'robot': expected 'arm', 'cooperative' or"
+    ):
         description_kind(tmp_path / "robot.toml")

@@ -16,7 +16,8 @@ from coopgen_derive.derive.recursive import recursive_forms
 from coopgen_derive.derive.tape import Tape
 from coopgen_derive.derive.tape_compact import compact, cost, shared
 from coopgen_derive.describe.arm import ArmDescription, Link, load_arm, parse_arm
-from coopgen_derive.describe.fields import DescriptionError, Parameterization, read_toml
+from coopgen_derive.describe.fields import DescriptionError, Parameterization
+from coopgen_derive.describe.files import read_toml
 from coopgen_derive.describe.rotations import exact
 from coopgen_derive.emit.casadi.tape_printer import evaluate_batch, tape_function
 

@@ -30,7 +30,7 @@ EXACT = ["paper-arm", "planar-2link"]
 @cache
 def systems(name: str):
     desc = load_arm(MODELS / f"{name}.toml")
-    return derive_arm(desc, name), recursive_forms(desc)
+    return derive_arm(desc, lagrangian=True), recursive_forms(desc)
 
 
 class Ring:

@@ -112,7 +112,7 @@ def test_random_valid_arms_derive_to_pinocchios_positive_definite_H(
     path.write_text(to_toml(data))
     desc = load_arm(path)
     assert [desc.numeric(link.mass) for link in desc.links] == [link["mass"] for link in data["links"]]
-    sys_ = derive_arm(desc, "random-arm.toml")
+    sys_ = derive_arm(desc, lagrangian=True)
     H_of_q = sp.lambdify([sys_.q], sys_.linear.H(list(sys_.linear.nominal)), "numpy")
     q = np.random.default_rng(seed).uniform(-np.pi, np.pi, desc.n)
     H = np.asarray(H_of_q(q), dtype=float)

@@ -171,7 +171,7 @@ def test_deriving_the_toml_is_deriving_the_urdf(tmp_path):
     ours = load_urdf(path, tip="tool")
     toml = tmp_path / "arm.toml"
     toml.write_text(description_to_toml(ours))
-    a, b = derive_arm(ours, "arm"), derive_arm(load_arm(toml), "arm")
+    a, b = derive_arm(ours, lagrangian=True), derive_arm(load_arm(toml), lagrangian=True)
     for key in ("H", "C", "G", "Y", "tool_position", "tool_jacobian"):
         assert getattr(a, key) == getattr(b, key), key
     assert a.param_sets == b.param_sets and a.param_names == b.param_names

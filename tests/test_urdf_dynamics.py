@@ -38,7 +38,7 @@ def slider(tmp_path_factory) -> Derived:
     path = tmp_path_factory.mktemp("urdf") / "slider_arm.urdf"
     path.write_text(SLIDER_ARM)
     desc = load_urdf(path, tip=SLIDER_TIP, locks=SLIDER_LOCKS)
-    s = derive_arm(desc, path.name)
+    s = derive_arm(desc, lagrangian=True)
     kin = chain_kinematics(desc)
     f = {
         "H": sp.lambdify([s.q, s.pi], s.H, cse=True),
@@ -147,7 +147,7 @@ def test_a_prismatic_joint_by_hand(tmp_path):
     )
     path = tmp_path / "lift.urdf"
     path.write_text(text)
-    s = derive_arm(load_urdf(path), path.name)
+    s = derive_arm(load_urdf(path), lagrangian=True)
     nominal = dict(zip(s.pi, s.param_sets["nominal"]))
     q1, q2 = s.q
     assert float(sp.simplify(s.H[0, 0].subs(nominal))) == pytest.approx(2.5, abs=1e-14)

@@ -44,7 +44,7 @@ from .followers import Follower, build_functions
 from .grasped_object import RawPart, first_arm_frame, object_parts, object_pose
 from .kinematics import joint_symbols
 from .regressor import LinearModel, monomials, rate_symbols, regressor
-from .system import DESCRIPTION_FILE, DerivedSystem, derive_arm
+from .system import DESCRIPTION_FILE, DerivedSystem, derive_arm, with_lagrangian
 
 SINGULAR_RATIO = 1e-6  # smallest / largest singular value of a tool Jacobian at the nominal pose
 
@@ -68,9 +68,9 @@ def _arm_system(desc: CooperativeDescription, i: int, derived: dict[str, Derived
     sys_ = derived.get(arm.desc.name)
     file = (desc.path.parent / arm.file).resolve()
     if sys_ is not None and sys_.path is not None and sys_.path.resolve() == file:
-        return sys_
+        return with_lagrangian(sys_)  # the reduction is symbolic in the arms' Lagrangian forms
     # Not among the systems generated in this run (or a different file of the same name).
-    return derive_arm(arm.desc)
+    return derive_arm(arm.desc, lagrangian=True)
 
 
 def _nominal_joints(desc: CooperativeDescription, systems: list[DerivedSystem]) -> list[np.ndarray]:

@@ -60,6 +60,26 @@ SIGNATURES: dict[str, list[str]] = {
     "R": ["q"],
     "J": ["q"],
     "Jdot_qd": ["q", "qd"],
+    "Jp": ["q"],
+    "Jpdot_qd": ["q", "qd"],
+}
+
+# The contract's functions (coopgen.contract) as outputs of the forms, in the contract's output
+# order; forward dynamics is H and h, solved by the emitter through H's Cholesky factor (which
+# refuses an H that is not positive definite, on every backend alike).
+CONTRACT_OUTPUTS: dict[str, list[str]] = {
+    "H": ["H"],
+    "C": ["C"],
+    "G": ["G"],
+    "Y": ["Y"],
+    "inverse_dynamics": ["tau"],
+    "forward_dynamics": ["H", "h"],
+    "tool_position": ["p"],
+    "tool_pose": ["p", "R"],
+    "tool_jacobian": ["J"],
+    "tool_jdot_qd": ["Jdot_qd"],
+    "tool_point_jacobian": ["Jp"],
+    "tool_point_jdot_qd": ["Jpdot_qd"],
 }
 
 
@@ -168,6 +188,8 @@ def recursive_forms(desc: ArmDescription) -> RecursiveForms:
     done("R", frame.rotation)
     done("J", frame.jacobian)
     done("Jdot_qd", _column(frame.jdot_qd))
+    done("Jp", frame.jacobian[:3])  # the tool point's Jacobian: the linear rows
+    done("Jpdot_qd", _column(frame.jdot_qd[:3]))
     if desc.parameterization.expressions is None:
         H, h, nominal = _standard(t, desc, joints, done, g)
     else:

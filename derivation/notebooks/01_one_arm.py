@@ -43,7 +43,7 @@ import coopgen
 SOURCE = "derivation/models/paper-arm.toml"
 t_start = time.perf_counter()
 desc = load_arm(SOURCE)
-arm = derive_arm(desc, SOURCE)
+arm = derive_arm(desc, lagrangian=True)
 q, qd, v, a = arm.q, arm.qd, arm.v, arm.a
 g = arm.gravity
 print(

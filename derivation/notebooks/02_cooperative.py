@@ -46,7 +46,7 @@ import coopgen
 t_start = time.perf_counter()
 ARM, PAPER, FACING = (Path(f"derivation/models/{n}.toml") for n in ("paper-arm", "paper", "facing"))
 arm_desc = load_arm(ARM)
-arm = derive_arm(arm_desc, str(ARM))
+arm = derive_arm(arm_desc, lagrangian=True)
 paper = cooperative.derive_cooperative(PAPER, {arm.name: arm})
 descs = {name: load_cooperative(path) for name, path in (("paper", PAPER), ("facing", FACING))}
 q, qd, v, a = paper.q, paper.qd, paper.v, paper.a

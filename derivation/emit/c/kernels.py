@@ -17,8 +17,10 @@ import casadi as ca
 import sympy as sp
 
 from ...derive.system import DerivedSystem
+from ...derive.tape_compact import compact
 from ..casadi.functions import system_functions
 from .printer import KernelPrinter, c_double, count_ops, ops_summary, trig_normal_form, wrap_declaration
+from .tape_printer import c_kernel
 
 # The matrices a system needs for the sympy form.
 SYMPY_FIELDS = (
@@ -28,7 +30,10 @@ SYMPY_FIELDS = (
 
 
 def form_of(sys: DerivedSystem) -> str:
-    """``"sympy"`` when every matrix is symbolic, else ``"casadi"``."""
+    """``"recursive"`` for an arm with recursive forms, ``"sympy"`` when every matrix is symbolic,
+    else ``"casadi"``."""
+    if sys.forms is not None:
+        return "recursive"
     ok = all(isinstance(getattr(sys, f, None), sp.MatrixBase) for f in SYMPY_FIELDS)
     return "sympy" if ok else "casadi"
 
@@ -60,7 +65,8 @@ class Kernel:
     unused: list[str]  # parameters the body does not read (cast to void)
     trig: list[tuple[str, int]]  # ("s" | "c", joint) the body reads
     ops: dict[str, int]
-    variant: str = "as derived"  # or "trig normal form", "casadi"
+    variant: str = "as derived"  # or "trig normal form", "casadi", "recursive"
+    signature_text: str = ""  # the declaration, where the kernel's printer wrote its own
 
     @property
     def summary(self) -> str:
@@ -68,6 +74,8 @@ class Kernel:
 
     @property
     def signature(self) -> str:
+        if self.signature_text:
+            return self.signature_text
         params = ["const double *s", "const double *c"] + [f"const double *{a}" for a in self.inputs]
         return wrap_declaration(
             f"static void kernel_{self.name}", params + [f"double *{a}" for a in self.outputs]
@@ -299,3 +307,39 @@ def casadi_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
             values = list(funcs[fn_of.get(kname, kname)].call([x[a] for a in ins]))
         kernels[kname] = casadi_kernel(kname, [(a, x[a]) for a in ins], list(zip(outs, values)))
     return kernels
+
+
+# --- recursive forms -> C ----------------------------------------------------------------------
+# kernel name -> (inputs, the forms' outputs); the public function passes s[], c[] (sin and cos of
+# every revolute joint, computed once) and its own arrays.
+TAPE_KERNELS: dict[str, tuple[list[str], list[str]]] = {
+    "mass_matrix": (["q", "pi"], ["H"]),
+    "coriolis_matrix": (["q", "qd", "pi"], ["C"]),
+    "gravity": (["q", "pi"], ["G"]),
+    "regressor": (["q", "qd", "v", "a"], ["Y"]),
+    "dynamics": (["q", "qd", "pi"], ["H", "h"]),
+    "inverse_dynamics": (["q", "qd", "qdd", "pi"], ["tau"]),
+    "tool_position": (["q"], ["p"]),
+    "tool_pose": (["q"], ["p", "R"]),
+    "tool_jacobian": (["q"], ["J"]),
+    "tool_jdot_qd": (["q", "qd"], ["Jdot_qd"]),
+    "tool_point_jacobian": (["q"], ["Jp"]),
+    "tool_point_jdot_qd": (["q", "qd"], ["Jpdot_qd"]),
+}
+
+
+def tape_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
+    """The kernels of an arm from its recursive forms: each the shared recursion its outputs need,
+    one temporary per step, in the cheapest of its compact forms (``derive/tape_compact.py``)."""
+    forms = sys.forms
+    assert forms is not None
+    out = {}
+    for kname, (ins, outs) in TAPE_KERNELS.items():
+        program = compact(forms.program(*outs))
+        ck = c_kernel(program, f"kernel_{kname}", ins, outs, trig="arrays")
+        used = program.used
+        trig = [("s", i) for i, (s_, _) in sorted(program.angles.items()) if s_ in used]
+        trig += [("c", i) for i, (_, c_) in sorted(program.angles.items()) if c_ in used]
+        signature = wrap_declaration(f"static void {ck.name}", ck.params)
+        out[kname] = Kernel(kname, ins, outs, ck.body, [], trig, ck.ops, "recursive", signature)
+    return out

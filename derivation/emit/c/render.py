@@ -22,7 +22,7 @@ from coopgen.contract import ARGS, FUNCTIONS, KINEMATICS, Arg, FunctionSpec
 from coopgen.control import CONTROLLERS
 
 from ...derive.system import DerivedSystem
-from .kernels import KERNELS, Kernel, casadi_kernels, form_of, sympy_kernels
+from .kernels import Kernel, casadi_kernels, form_of, sympy_kernels, tape_kernels
 from .printer import c_double, ops_summary, wrap_declaration
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -93,7 +93,7 @@ def _function(
             }
         )
     trig = sorted({t for k in plan for t in kernels[k].trig}, key=lambda t: (t[1], t[0]))
-    ops = f"{len(trig)} sin/cos calls (once per call); " if form == "sympy" else ""
+    ops = f"{len(trig)} sin/cos calls (once per call); " if form != "casadi" else ""
     ops += "; ".join(f"{k}: {ops_summary(kernels[k].ops)}" for k in plan)
     return {
         "name": spec.name,
@@ -105,7 +105,7 @@ def _function(
         "kernels": plan,
         "trig": trig,
         "ops": ops,
-        "one_kernel": spec.name in ONE_KERNEL,
+        "one_kernel": spec.name in ONE_KERNEL or plan == [spec.name],
         "closure": closure and (spec.name in CLOSED_CHAIN or controller is not None),
         "controller": controller,
     }
@@ -118,12 +118,17 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
         kernels = sympy_kernels(sys)
     elif form == "casadi":
         kernels = casadi_kernels(sys)
+    elif form == "recursive":
+        kernels = tape_kernels(sys)
     else:
-        raise ValueError(f"form {form!r}: expected 'sympy' or 'casadi'")
+        raise ValueError(f"form {form!r}: expected 'recursive', 'sympy' or 'casadi'")
     closure = "closure" in kernels
+    plans = dict(KERNELS_OF)
+    if "inverse_dynamics" in kernels:  # the recursive forms have Newton-Euler itself
+        plans["inverse_dynamics"] = ["inverse_dynamics"]
     functions = [
         _function(prefix, FUNCTIONS[name], ARGS, kernels, plan, None, form, closure)
-        for name, plan in KERNELS_OF.items()
+        for name, plan in plans.items()
     ]
     for ctrl in CONTROLLERS.values():
         table = ARGS | ctrl.step_args
@@ -143,7 +148,7 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
         "n_params": len(sys.pi),
         "param_names": list(sys.param_names),
         "param_sets": param_sets,
-        "kernels": [kernels[k] for k in list(KERNELS) + (["closure"] if closure else [])],
+        "kernels": list(kernels.values()),
         "functions": functions,
         "by_name": {f["name"]: f for f in functions},
         "closure": closure,

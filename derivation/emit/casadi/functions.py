@@ -7,13 +7,36 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from coopgen.contract import KINEMATICS
+from coopgen.contract import ARGS, FUNCTIONS, KINEMATICS
 
+from ...derive.recursive import CONTRACT_OUTPUTS, RecursiveForms
 from ...derive.system import DerivedSystem
 from .printer import contract_function, spd_solve, to_casadi
+from .tape_printer import tape_function
+
+
+def forms_functions(forms: RecursiveForms) -> dict[str, ca.Function]:
+    """The contract's functions from an arm's recursive forms: one SX node per tape step."""
+    sizes = {"n": forms.n, "p": len(forms.param_names)}
+    out = {}
+    for name, outputs in CONTRACT_OUTPUTS.items():
+        spec = FUNCTIONS[name]
+        args = {a: ca.SX.sym(a, ARGS[a].size(sizes)[0]) for a in spec.inputs}
+        solve = name == "forward_dynamics"  # the forms give H and h; tau enters the solve
+        reads = [a for a in spec.inputs if not (solve and a == "tau")]
+        f = tape_function(forms.program(*outputs), name, reads, outputs)
+        results = f.call([args[a] for a in reads])
+        if solve:
+            H, h = results
+            results = [spd_solve(H, args["tau"] - h)]
+        ins = [args[a] for a in spec.inputs]
+        out[name] = ca.Function(name, ins, results, list(spec.inputs), list(spec.outputs))
+    return out
 
 
 def system_functions(sys: DerivedSystem) -> dict[str, ca.Function]:
+    if sys.H is None and sys.forms is not None:  # an arm: from its recursive forms
+        return {**forms_functions(sys.forms), **sys.functions}
     if sys.H is None:  # built directly in CasADi (a reduction through inverse kinematics)
         return dict(sys.functions)
     n, p = sys.n, len(sys.pi)

@@ -56,7 +56,7 @@ extern const double general_3dof_param_sets[GENERAL_3DOF_N_PARAM_SETS][GENERAL_3
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  pi         in  [P]     model parameters, in general_3dof_param_names order [SI (kg, kg m, kg m^2)]
  *   3  H          out [N * N] joint-space inertia matrix [kg m^2]
- * Operations (sympy): 4 sin/cos calls (once per call); mass_matrix: 268 mul, 187 add, 14 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); mass_matrix: 185 mul, 135 add, 2 cos, 2 sin
  */
 int general_3dof_mass_matrix(const double *q, const double *pi, double *H);
 
@@ -67,7 +67,8 @@ int general_3dof_mass_matrix(const double *q, const double *pi, double *H);
  *   2  qd         in  [N]     joint rates q' [rad/s or m/s]
  *   3  pi         in  [P]     model parameters, in general_3dof_param_names order [SI (kg, kg m, kg m^2)]
  *   4  C          out [N * N] Coriolis/centrifugal matrix (Christoffel form) [kg m^2/s]
- * Operations (sympy): 4 sin/cos calls (once per call); coriolis_matrix: 621 mul, 402 add, 28 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); coriolis_matrix: 577 mul, 389 add, 5 neg, 2
+ *   cos, 2 sin
  */
 int general_3dof_coriolis_matrix(const double *q, const double *qd, const double *pi, double *C);
 
@@ -76,7 +77,7 @@ int general_3dof_coriolis_matrix(const double *q, const double *qd, const double
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  pi         in  [P]     model parameters, in general_3dof_param_names order [SI (kg, kg m, kg m^2)]
  *   3  G          out [N]     gravity torques [N m]
- * Operations (sympy): 4 sin/cos calls (once per call); gravity: 49 mul, 28 add
+ * Operations (recursive): 4 sin/cos calls (once per call); gravity: 108 mul, 65 add, 2 cos, 2 sin
  */
 int general_3dof_gravity(const double *q, const double *pi, double *G);
 
@@ -88,7 +89,8 @@ int general_3dof_gravity(const double *q, const double *pi, double *G);
  *   3  v          in  [N]     the velocity slot of Y(q, q', v, a) pi = H a + C(q, q') v + G [rad/s or m/s]
  *   4  a          in  [N]     the acceleration slot of Y [rad/s^2 or m/s^2]
  *   5  Y          out [N * P] regressor: Y[i*P + k] in C [N m per unit of pi_k]
- * Operations (sympy): 4 sin/cos calls (once per call); regressor: 996 mul, 667 add, 40 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); regressor: 398 mul, 274 add, 4 neg, 2 cos, 2
+ *   sin
  */
 int general_3dof_regressor(const double *q, const double *qd, const double *v, const double *a,
                            double *Y);
@@ -100,7 +102,8 @@ int general_3dof_regressor(const double *q, const double *qd, const double *v, c
  *   3  qdd        in  [N]     joint accelerations q'' [rad/s^2 or m/s^2]
  *   4  pi         in  [P]     model parameters, in general_3dof_param_names order [SI (kg, kg m, kg m^2)]
  *   5  tau        out [N]     joint torques (forces for prismatic joints) [N m or N]
- * Operations (sympy): 4 sin/cos calls (once per call); dynamics: 815 mul, 561 add, 32 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); inverse_dynamics: 293 mul, 200 add, 2 cos, 2
+ *   neg, 2 sin
  */
 int general_3dof_inverse_dynamics(const double *q, const double *qd, const double *qdd,
                                   const double *pi, double *tau);
@@ -114,7 +117,7 @@ int general_3dof_inverse_dynamics(const double *q, const double *qd, const doubl
  *   5  qdd        out [N]     joint accelerations q'' [rad/s^2 or m/s^2]
  *   Solves through the Cholesky factor of H; returns GENERAL_3DOF_ERR_SINGULAR when H(q) is not
  *   positive definite for pi.
- * Operations (sympy): 4 sin/cos calls (once per call); dynamics: 815 mul, 561 add, 32 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); dynamics: 436 mul, 297 add, 2 cos, 2 neg, 2 sin
  */
 int general_3dof_forward_dynamics(const double *q, const double *qd, const double *tau,
                                   const double *pi, double *qdd);
@@ -123,7 +126,7 @@ int general_3dof_forward_dynamics(const double *q, const double *qd, const doubl
  * general_3dof_tool_position: Tool point position.
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  p          out [3]     origin of the tool frame (the tool point) in the base frame [m]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_position: 55 mul, 43 add
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_position: 76 mul, 42 add, 3 cos, 3 sin
  */
 int general_3dof_tool_position(const double *q, double *p);
 
@@ -132,7 +135,7 @@ int general_3dof_tool_position(const double *q, double *p);
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  p          out [3]     origin of the tool frame (the tool point) in the base frame [m]
  *   3  R          out [3 * 3] rotation base <- tool frame [1]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_pose: 91 mul, 63 add
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_pose: 101 mul, 63 add, 3 cos, 3 sin
  */
 int general_3dof_tool_pose(const double *q, double *p, double *R);
 
@@ -140,7 +143,8 @@ int general_3dof_tool_pose(const double *q, double *p, double *R);
  * general_3dof_tool_jacobian: Tool frame Jacobian, 6 x N: [v; w] = J q'.
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  J          out [6 * N] tool frame Jacobian [v; w], base frame: linear velocity of p on top [m/rad; 1]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_jacobian: 131 mul, 85 add
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_jacobian: 109 mul, 75 add, 3 cos, 3 sin, 1
+ *   neg
  */
 int general_3dof_tool_jacobian(const double *q, double *J);
 
@@ -150,7 +154,8 @@ int general_3dof_tool_jacobian(const double *q, double *J);
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  qd         in  [N]     joint rates q' [rad/s or m/s]
  *   3  jdot_qd    out [6]     J'(q, q') q' of the tool frame Jacobian [m/s^2; rad/s^2]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_jdot_qd: 231 mul, 143 add, 6 neg
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_jdot_qd: 161 mul, 93 add, 4 neg, 3 cos, 3
+ *   sin
  */
 int general_3dof_tool_jdot_qd(const double *q, const double *qd, double *jdot_qd);
 
@@ -158,7 +163,8 @@ int general_3dof_tool_jdot_qd(const double *q, const double *qd, double *jdot_qd
  * general_3dof_tool_point_jacobian: Tool point Jacobian, 3 x N.
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  Jp         out [3 * N] tool point Jacobian dp/dq (the top rows of J) [m/rad]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_point_jacobian: 117 mul, 75 add
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_point_jacobian: 109 mul, 75 add, 3 cos, 3
+ *   sin, 1 neg
  */
 int general_3dof_tool_point_jacobian(const double *q, double *Jp);
 
@@ -168,7 +174,8 @@ int general_3dof_tool_point_jacobian(const double *q, double *Jp);
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  qd         in  [N]     joint rates q' [rad/s or m/s]
  *   3  jpdot_qd   out [3]     Jp'(q, q') q' [m/s^2]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_point_jdot_qd: 196 mul, 124 add, 6 neg
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_point_jdot_qd: 161 mul, 93 add, 4 neg, 3
+ *   cos, 3 sin
  */
 int general_3dof_tool_point_jdot_qd(const double *q, const double *qd, double *jpdot_qd);
 
@@ -193,7 +200,8 @@ int general_3dof_tool_point_jdot_qd(const double *q, const double *qd, double *j
  *   rate is negative, or pi_hat_k >= pi_hi_k and the rate is positive. Both NULL: no projection;
  *   exactly one NULL is invalid (-10 or -11), and so are kpi_k <= 0 (-9) and
  *   an empty box, pi_lo_k > pi_hi_k (-11).
- * Operations (sympy): 4 sin/cos calls (once per call); regressor: 996 mul, 667 add, 40 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); regressor: 398 mul, 274 add, 4 neg, 2 cos, 2
+ *   sin
  */
 int general_3dof_adaptive_step(const double *q, const double *qd, const double *q_des,
                                const double *qd_des, const double *qdd_des, const double *pi_hat,
@@ -221,7 +229,8 @@ int general_3dof_adaptive_step(const double *q, const double *qd, const double *
  *   Eq. 30: u_k = rho_k sgn(w_k) if |w_k| > eps_k, else rho_k w_k / eps_k.
  *   Eq. 27 (norm_bound != 0): r = ||rho||, u = r w / ||w|| if ||w|| > eps[0], else r w / eps[0].
  *   Invalid: rho_k < 0 (-7), eps_k <= 0 (-8). u may be NULL.
- * Operations (sympy): 4 sin/cos calls (once per call); regressor: 996 mul, 667 add, 40 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); regressor: 398 mul, 274 add, 4 neg, 2 cos, 2
+ *   sin
  */
 int general_3dof_robust_step(const double *q, const double *qd, const double *q_des,
                              const double *qd_des, const double *qdd_des, const double *pi0,
@@ -242,7 +251,8 @@ int general_3dof_robust_step(const double *q, const double *qd, const double *q_
  *   9  tau        out [N]     joint torques (forces for prismatic joints) [N m or N]
  *   e = q_des - q, v0 = qd_des + Lambda e, a0 = qdd_des + Lambda (qd_des - qd), sigma = v0 - qd.
  *   No adaptation and no robust term: pi0 stays what it is given.
- * Operations (sympy): 4 sin/cos calls (once per call); regressor: 996 mul, 667 add, 40 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); regressor: 398 mul, 274 add, 4 neg, 2 cos, 2
+ *   sin
  */
 int general_3dof_computed_torque_step(const double *q, const double *qd, const double *q_des,
                                       const double *qd_des, const double *qdd_des,

@@ -74,343 +74,290 @@ static void copy(double *y, const double *x, int m)
     }
 }
 
-/* mass_matrix (trig normal form): 16 mul, 13 add */
+/* mass_matrix (recursive): 15 mul, 10 add, 2 cos, 2 sin */
 static void kernel_mass_matrix(const double *s, const double *c, const double *q, const double *pi,
                                double *H)
 {
     (void)q;
-    const double x0 = c[1]*c[1];
-    const double x1 = 2*c[1]*s[1]*s[2];
-    const double x2 = c[2]*c[2];
-    const double x3 = c[2]*pi[3];
-    const double x4 = pi[4] + x3;
-    H[0] = pi[0] + pi[1]*x0 + pi[2]*x0 + pi[3]*(2*c[2]*x0 - x1) + pi[4]*(-c[2]*x1 + 2*x0*x2 - x0 - x2 + 1);
-    H[1] = 0;
-    H[2] = 0;
-    H[3] = 0;
-    H[4] = pi[1] + pi[2] + pi[4] + 2*x3;
-    H[5] = x4;
-    H[6] = 0;
-    H[7] = x4;
+    const double t0 = c[1]*c[2] - s[1]*s[2];
+    const double t1 = c[1]*c[1];
+    const double t2 = c[2]*pi[3];
+    const double t3 = pi[4] + t2;
+    H[0] = pi[0] + pi[1]*t1 + pi[2]*t1 + pi[3]*(2.0*c[1]*t0) + pi[4]*(t0*t0);
+    H[4] = pi[1] + pi[2]*(c[2]*c[2] + s[2]*s[2]) + pi[4] + 2.0*t2;
+    H[5] = t3;
+    H[7] = t3;
     H[8] = pi[4];
+    H[1] = H[2] = H[3] = H[6] = 0.0;
 }
 
-/* coriolis_matrix (trig normal form): 31 mul, 12 add, 3 neg */
+/* coriolis_matrix (recursive): 20 mul, 9 add, 5 neg, 2 cos, 2 sin */
 static void kernel_coriolis_matrix(const double *s, const double *c, const double *q,
                                    const double *qd, const double *pi, double *C)
 {
     (void)q;
-    const double x0 = c[1]*c[1];
-    const double x1 = s[2]*pi[3];
-    const double x2 = x0*x1;
-    const double x3 = c[1]*s[1];
-    const double x4 = c[2]*pi[3]*x3;
-    const double x5 = -c[1]*s[1]*pi[4] + 2*c[2]*c[2]*pi[4]*x3 + 2*c[2]*s[2]*pi[4]*x0 - c[2]*s[2]*pi[4];
-    const double x6 = x2 + x4 + x5;
-    const double x7 = -x6;
-    const double x8 = -s[2]*pi[3] + pi[1]*x3 + pi[2]*x3 + 2*x2 + 2*x4 + x5;
-    const double x9 = -x8;
-    const double x10 = qd[2]*x1;
-    const double x11 = qd[1]*x1;
-    C[0] = qd[1]*x9 + qd[2]*x7;
-    C[1] = qd[0]*x9;
-    C[2] = qd[0]*x7;
-    C[3] = qd[0]*x8;
-    C[4] = -x10;
-    C[5] = -x10 - x11;
-    C[6] = qd[0]*x6;
-    C[7] = x11;
-    C[8] = 0;
+    const double t0 = c[1]*s[2] + c[2]*s[1];
+    const double t1 = c[1]*c[2] - s[1]*s[2];
+    const double t2 = c[1]*pi[3]*t0;
+    const double t3 = pi[4]*t0*t1 + t2;
+    const double t4 = pi[3]*s[1]*t1;
+    const double t5 = c[1]*s[1];
+    const double t6 = pi[1]*t5 + pi[2]*t5 + t3 + t4;
+    const double t7 = -t2 + t4;
+    const double t8 = qd[2]*t7;
+    const double t9 = -qd[0]*t6;
+    const double t10 = -qd[0]*t3;
+    C[0] = -qd[1]*t6 - qd[2]*t3;
+    C[1] = t9;
+    C[2] = t10;
+    C[3] = -t9;
+    C[4] = t8;
+    C[5] = qd[1]*t7 + t8;
+    C[6] = -t10;
+    C[7] = -qd[1]*t7;
+    C[8] = 0.0;
 }
 
-/* gravity (as derived): 7 mul, 3 add */
+/* gravity (recursive): 8 mul, 3 add, 2 cos, 2 sin */
 static void kernel_gravity(const double *s, const double *c, const double *q, const double *pi,
                            double *G)
 {
     (void)q;
-    const double x0 = (981.0/100.0)*c[1];
-    const double x1 = pi[7]*(c[2]*x0 - 981.0/100.0*s[1]*s[2]);
-    G[0] = 0;
-    G[1] = pi[5]*x0 + pi[6]*x0 + x1;
-    G[2] = x1;
+    const double t0 = 9.81*pi[7]*(c[1]*c[2] - s[1]*s[2]);
+    G[1] = 9.81*c[1]*pi[5] + 9.81*c[1]*pi[6] + t0;
+    G[2] = t0;
+    G[0] = 0.0;
 }
 
-/* regressor (trig normal form): 70 mul, 41 add, 1 neg */
+/* regressor (recursive): 51 mul, 26 add, 2 cos, 2 sin */
 static void kernel_regressor(const double *s, const double *c, const double *q, const double *qd,
                              const double *v, const double *a, double *Y)
 {
     (void)q;
-    const double x0 = c[1]*s[1];
-    const double x1 = v[1]*x0;
-    const double x2 = v[0]*x0;
-    const double x3 = c[1]*c[1];
-    const double x4 = a[0]*x3 - qd[0]*x1 - qd[1]*x2;
-    const double x5 = 2*s[2]*x0;
-    const double x6 = 2*x3;
-    const double x7 = c[2]*x6;
-    const double x8 = c[2]*x2;
-    const double x9 = s[2]*v[0];
-    const double x10 = x3*x9 + x8;
-    const double x11 = -s[2]*v[0] + x6*x9 + 2*x8;
-    const double x12 = s[2]*v[1];
-    const double x13 = v[2]*x0;
-    const double x14 = s[2]*v[2];
-    const double x15 = 2*x1;
-    const double x16 = c[2]*c[2];
-    const double x17 = 2*x16;
-    const double x18 = -c[1]*s[1]*v[0] - c[2]*s[2]*v[0] + x17*x2 + x7*x9;
-    const double x19 = -x18;
-    const double x20 = a[1] + qd[0]*x2;
-    const double x21 = c[2]*a[1];
-    const double x22 = a[1] + a[2] + qd[0]*x18;
-    const double x23 = (981.0/100.0)*c[1];
-    const double x24 = c[2]*x23 - 981.0/100.0*s[1]*s[2];
+    const double t0 = c[1]*s[2] + c[2]*s[1];
+    const double t1 = c[1]*c[2] - s[1]*s[2];
+    const double t2 = c[1]*s[1];
+    const double t3 = qd[1]*v[0];
+    const double t4 = a[0]*c[1]*c[1] - qd[0]*t2*v[1] - t2*t3;
+    const double t5 = c[1]*t1;
+    const double t6 = c[1]*t0;
+    const double t7 = qd[2]*v[0];
+    const double t8 = s[1]*t1;
+    const double t9 = t6 + t8;
+    const double t10 = t0*t1;
+    const double t11 = qd[0]*v[0];
+    const double t12 = a[1] + t11*t2;
+    const double t13 = s[1]*t0;
+    const double t14 = t13 + t5;
+    const double t15 = -t6 + t8;
+    const double t16 = t15*v[2];
+    const double t17 = a[1] + a[2] + t10*t11;
     Y[0] = a[0];
-    Y[1] = x4;
-    Y[2] = x4;
-    Y[3] = a[0]*(-x5 + x7) + qd[0]*(-c[2]*x13 - c[2]*x15 - x12*x6 + x12 - x14*x3) - qd[1]*x11 - qd[2]*x10;
-    Y[4] = a[0]*(-c[2]*x5 + 2*x16*x3 - x16 - x3 + 1) + qd[0]*(c[1]*s[1]*v[1] + c[1]*s[1]*v[2] + c[2]*s[2]*v[1] + c[2]*s[2]*v[2] - x12*x7 - x13*x17 - x14*x7 - x15*x16) + qd[1]*x19 + qd[2]*x19;
-    Y[5] = 0;
-    Y[6] = 0;
-    Y[7] = 0;
-    Y[8] = 0;
-    Y[9] = x20;
-    Y[10] = x20;
-    Y[11] = c[2]*a[2] + qd[0]*x11 - qd[1]*x14 + qd[2]*(-x12 - x14) + 2*x21;
-    Y[12] = x22;
-    Y[13] = x23;
-    Y[14] = x23;
-    Y[15] = x24;
-    Y[16] = 0;
-    Y[17] = 0;
-    Y[18] = 0;
-    Y[19] = qd[0]*x10 + qd[1]*x12 + x21;
-    Y[20] = x22;
-    Y[21] = 0;
-    Y[22] = 0;
-    Y[23] = x24;
+    Y[1] = t4;
+    Y[2] = t4;
+    Y[3] = 2.0*a[0]*t5 + qd[0]*(-t6*v[2] - t9*v[1]) - t3*t9 - t6*t7;
+    Y[4] = a[0]*t1*t1 + qd[0]*(-t10*v[1] - t10*v[2]) - t10*t3 - t10*t7;
+    Y[9] = t12;
+    Y[10] = t12;
+    Y[11] = a[1]*(2.0*t13 + 2.0*t5) + a[2]*t14 + qd[1]*t16 + qd[2]*(t15*v[1] + t16) + t11*t9;
+    Y[12] = t17;
+    Y[13] = 9.81*c[1];
+    Y[14] = 9.81*c[1];
+    Y[15] = 9.81*t1;
+    Y[19] = a[1]*t14 - qd[1]*t15*v[1] + t11*t6;
+    Y[20] = t17;
+    Y[23] = 9.81*t1;
+    Y[5] = Y[6] = Y[7] = Y[8] = Y[16] = Y[17] = Y[18] = Y[21] = Y[22] = 0.0;
 }
 
-/* dynamics (trig normal form): 79 mul, 45 add */
+/* dynamics (recursive): 57 mul, 31 add, 2 cos, 2 sin */
 static void kernel_dynamics(const double *s, const double *c, const double *q, const double *qd,
                             const double *pi, double *H, double *h)
 {
     (void)q;
-    const double x0 = c[1]*c[1];
-    const double x1 = s[1]*s[2];
-    const double x2 = 2*c[1]*x1;
-    const double x3 = 2*x0;
-    const double x4 = c[2]*x3;
-    const double x5 = c[2]*c[2];
-    const double x6 = c[2]*pi[3];
-    const double x7 = 2*x6;
-    const double x8 = pi[4] + x6;
-    const double x9 = c[1]*s[1];
-    const double x10 = pi[1]*x9;
-    const double x11 = 2*qd[1];
-    const double x12 = pi[2]*x9;
-    const double x13 = x6*x9;
-    const double x14 = 4*qd[1];
-    const double x15 = x7*x9;
-    const double x16 = s[2]*pi[3];
-    const double x17 = x0*x16;
-    const double x18 = x16*x3;
-    const double x19 = pi[4]*x9;
-    const double x20 = x19*x5;
-    const double x21 = 4*qd[2];
-    const double x22 = s[2]*pi[4];
-    const double x23 = c[2]*x22;
-    const double x24 = x0*x23;
-    const double x25 = (981.0/100.0)*c[1];
-    const double x26 = pi[7]*(c[2]*x25 - 981.0/100.0*x1);
-    const double x27 = qd[0]*qd[0];
-    const double x28 = -x19 + 2*x20 + x22*x4 - x23;
-    H[0] = pi[0] + pi[1]*x0 + pi[2]*x0 + pi[3]*(-x2 + x4) + pi[4]*(-c[2]*x2 + 2*x0*x5 - x0 - x5 + 1);
-    H[1] = 0;
-    H[2] = 0;
-    H[3] = 0;
-    H[4] = pi[1] + pi[2] + pi[4] + x7;
-    H[5] = x8;
-    H[6] = 0;
-    H[7] = x8;
+    const double t0 = c[1]*s[2] + c[2]*s[1];
+    const double t1 = c[1]*c[2] - s[1]*s[2];
+    const double t2 = c[1]*c[1];
+    const double t3 = c[1]*t1;
+    const double t4 = s[1]*t0;
+    const double t5 = pi[3]*(t3 + t4) + pi[4];
+    const double t6 = pi[4]*t0*t1;
+    const double t7 = pi[3]*s[1]*t1;
+    const double t8 = c[1]*pi[3]*t0;
+    const double t9 = 2.0*qd[2]*t8;
+    const double t10 = c[1]*s[1];
+    const double t11 = pi[1]*t10;
+    const double t12 = pi[2]*t10;
+    const double t13 = 9.81*pi[7]*t1;
+    const double t14 = t7 - t8;
+    const double t15 = qd[0]*qd[0];
+    const double t16 = t6 + t8;
+    H[0] = pi[0] + pi[1]*t2 + pi[2]*t2 + 2.0*pi[3]*t3 + pi[4]*t1*t1;
+    H[4] = pi[1] + pi[2] + pi[3]*(2.0*t3 + 2.0*t4) + pi[4];
+    H[5] = t5;
+    H[7] = t5;
     H[8] = pi[4];
-    h[0] = qd[0]*(2*c[1]*s[1]*pi[4]*qd[1] + 2*c[1]*s[1]*pi[4]*qd[2] + 2*c[2]*s[2]*pi[4]*qd[1] + 2*c[2]*s[2]*pi[4]*qd[2] + 2*s[2]*pi[3]*qd[1] - qd[2]*x15 - qd[2]*x18 - x10*x11 - x11*x12 - x13*x14 - x14*x17 - x14*x20 - x14*x24 - x20*x21 - x21*x24);
-    h[1] = pi[5]*x25 + pi[6]*x25 - qd[2]*qd[2]*x16 - qd[2]*x11*x16 + x26 + x27*(x10 + x12 + x15 - x16 + x18 + x28);
-    h[2] = qd[1]*qd[1]*x16 + x26 + x27*(x13 + x17 + x28);
+    h[0] = qd[0]*(-2.0*qd[1]*t11 - 2.0*qd[1]*t12 - 2.0*qd[1]*t6 - 2.0*qd[1]*t7 - 2.0*qd[1]*t8 - 2.0*qd[2]*t6 - t9);
+    h[1] = 9.81*c[1]*pi[5] + 9.81*c[1]*pi[6] + qd[1]*(2.0*qd[2]*t7 - t9) + qd[2]*qd[2]*t14 + t13 + t15*(t11 + t12 + t16 + t7);
+    h[2] = -qd[1]*qd[1]*t14 + t13 + t15*t16;
+    H[1] = H[2] = H[3] = H[6] = 0.0;
 }
 
-/* tool_position (as derived): 14 mul, 7 add */
+/* inverse_dynamics (recursive): 59 mul, 36 add, 2 cos, 2 sin */
+static void kernel_inverse_dynamics(const double *s, const double *c, const double *q,
+                                    const double *qd, const double *qdd, const double *pi,
+                                    double *tau)
+{
+    (void)q;
+    const double t0 = c[1]*s[2] + c[2]*s[1];
+    const double t1 = c[1]*c[2] - s[1]*s[2];
+    const double t2 = c[1]*c[1];
+    const double t3 = pi[3]*t1;
+    const double t4 = c[1]*t3;
+    const double t5 = pi[4]*t0*t1;
+    const double t6 = s[1]*t3;
+    const double t7 = pi[3]*t0;
+    const double t8 = c[1]*t7;
+    const double t9 = 2.0*qd[2]*t8;
+    const double t10 = c[1]*s[1];
+    const double t11 = pi[1]*t10;
+    const double t12 = pi[2]*t10;
+    const double t13 = 9.81*pi[7]*t1;
+    const double t14 = s[1]*t7;
+    const double t15 = pi[4] + t14 + t4;
+    const double t16 = t6 - t8;
+    const double t17 = qd[0]*qd[0];
+    const double t18 = t5 + t8;
+    tau[0] = qd[0]*(-2.0*qd[1]*t11 - 2.0*qd[1]*t12 - 2.0*qd[1]*t5 - 2.0*qd[1]*t6 - 2.0*qd[1]*t8 - 2.0*qd[2]*t5 - t9) + qdd[0]*(pi[0] + pi[1]*t2 + pi[2]*t2 + pi[4]*t1*t1 + 2.0*t4);
+    tau[1] = 9.81*c[1]*pi[5] + 9.81*c[1]*pi[6] + qd[1]*(2.0*qd[2]*t6 - t9) + qd[2]*qd[2]*t16 + qdd[1]*(pi[1] + pi[2] + pi[4] + 2.0*t14 + 2.0*t4) + qdd[2]*t15 + t13 + t17*(t11 + t12 + t18 + t6);
+    tau[2] = pi[4]*qdd[2] - qd[1]*qd[1]*t16 + qdd[1]*t15 + t13 + t17*t18;
+}
+
+/* tool_position (recursive): 14 mul, 6 add, 3 cos, 3 sin */
 static void kernel_tool_position(const double *s, const double *c, const double *q, double *p)
 {
     (void)q;
-    const double x0 = (2.0/5.0)*c[1];
-    const double x1 = (3.0/10.0)*c[2];
-    const double x2 = c[1]*x1;
-    const double x3 = (3.0/10.0)*s[2];
-    const double x4 = s[1]*x3;
-    p[0] = c[0]*x0 + c[0]*x2 - c[0]*x4;
-    p[1] = s[0]*x0 + s[0]*x2 - s[0]*x4;
-    p[2] = c[1]*x3 + s[1]*x1 + (2.0/5.0)*s[1] + 1.0/2.0;
+    const double t0 = c[1]*c[2] - s[1]*s[2];
+    p[0] = 0.4*c[0]*c[1] + 0.3*c[0]*t0;
+    p[1] = 0.4*c[1]*s[0] + 0.3*s[0]*t0;
+    p[2] = 0.4*s[1] + 0.3*(c[1]*s[2] + c[2]*s[1]) + 0.5;
 }
 
-/* tool_pose (as derived): 22 mul, 13 add, 1 neg */
+/* tool_pose (recursive): 16 mul, 6 add, 3 cos, 3 neg, 3 sin */
 static void kernel_tool_pose(const double *s, const double *c, const double *q, double *p,
                              double *R)
 {
     (void)q;
-    const double x0 = (2.0/5.0)*c[1];
-    const double x1 = c[1]*c[2];
-    const double x2 = c[0]*x1;
-    const double x3 = s[1]*s[2];
-    const double x4 = c[0]*x3;
-    const double x5 = s[0]*x1;
-    const double x6 = s[0]*x3;
-    const double x7 = c[1]*s[2];
-    const double x8 = c[2]*s[1];
-    p[0] = c[0]*x0 + (3.0/10.0)*x2 - 3.0/10.0*x4;
-    p[1] = s[0]*x0 + (3.0/10.0)*x5 - 3.0/10.0*x6;
-    p[2] = (2.0/5.0)*s[1] + (3.0/10.0)*x7 + (3.0/10.0)*x8 + 1.0/2.0;
-    R[0] = x2 - x4;
+    const double t0 = c[1]*s[2] + c[2]*s[1];
+    const double t1 = c[1]*c[2] - s[1]*s[2];
+    const double t2 = c[0]*t1;
+    const double t3 = s[0]*t1;
+    p[0] = 0.4*c[0]*c[1] + 0.3*t2;
+    p[1] = 0.4*c[1]*s[0] + 0.3*t3;
+    p[2] = 0.4*s[1] + 0.3*t0 + 0.5;
+    R[0] = t2;
     R[1] = -s[0];
-    R[2] = -c[0]*x7 - c[0]*x8;
-    R[3] = x5 - x6;
+    R[2] = -c[0]*t0;
+    R[3] = t3;
     R[4] = c[0];
-    R[5] = -s[0]*x7 - s[0]*x8;
-    R[6] = x7 + x8;
-    R[7] = 0;
-    R[8] = x1 - x3;
+    R[5] = -s[0]*t0;
+    R[6] = t0;
+    R[8] = t1;
+    R[7] = 0.0;
 }
 
-/* tool_jacobian (as derived): 22 mul, 10 add, 3 neg */
+/* tool_jacobian (recursive): 23 mul, 7 add, 4 neg, 3 cos, 3 sin */
 static void kernel_tool_jacobian(const double *s, const double *c, const double *q, double *J)
 {
     (void)q;
-    const double x0 = (2.0/5.0)*c[1];
-    const double x1 = (3.0/10.0)*c[2];
-    const double x2 = c[1]*x1;
-    const double x3 = (2.0/5.0)*s[1];
-    const double x4 = (3.0/10.0)*s[2];
-    const double x5 = c[1]*x4;
-    const double x6 = s[1]*x1;
-    const double x7 = c[0]*x5 + c[0]*x6;
-    const double x8 = s[1]*x4;
-    const double x9 = s[0]*x5 + s[0]*x6;
-    const double x10 = x2 - x8;
-    const double x11 = -c[0];
-    J[0] = (3.0/10.0)*s[0]*s[1]*s[2] - s[0]*x0 - s[0]*x2;
-    J[1] = -c[0]*x3 - x7;
-    J[2] = -x7;
-    J[3] = c[0]*x0 + c[0]*x2 - c[0]*x8;
-    J[4] = -s[0]*x3 - x9;
-    J[5] = -x9;
-    J[6] = 0;
-    J[7] = x0 + x10;
-    J[8] = x10;
-    J[9] = 0;
+    const double t0 = c[1]*s[2] + c[2]*s[1];
+    const double t1 = c[1]*c[2] - s[1]*s[2];
+    const double t2 = 0.3*c[0]*t0;
+    const double t3 = 0.3*s[0]*t0;
+    J[0] = -0.4*c[1]*s[0] - 0.3*s[0]*t1;
+    J[1] = -0.4*c[0]*s[1] - t2;
+    J[2] = -t2;
+    J[3] = 0.4*c[0]*c[1] + 0.3*c[0]*t1;
+    J[4] = -0.4*s[0]*s[1] - t3;
+    J[5] = -t3;
+    J[7] = 0.4*c[1] + 0.3*t1;
+    J[8] = 0.3*t1;
     J[10] = s[0];
     J[11] = s[0];
-    J[12] = 0;
-    J[13] = x11;
-    J[14] = x11;
-    J[15] = 1;
-    J[16] = 0;
-    J[17] = 0;
+    J[13] = -c[0];
+    J[14] = -c[0];
+    J[15] = 1.0;
+    J[6] = J[9] = J[12] = J[16] = J[17] = 0.0;
 }
 
-/* tool_jdot_qd (as derived): 56 mul, 31 add, 4 neg */
+/* tool_jdot_qd (recursive): 53 mul, 21 add, 3 cos, 3 sin */
 static void kernel_tool_jdot_qd(const double *s, const double *c, const double *q, const double *qd,
-                                double *jdot_qd)
+                                double *Jdot_qd)
 {
     (void)q;
-    const double x0 = (3.0/10.0)*c[1];
-    const double x1 = s[2]*x0;
-    const double x2 = (3.0/10.0)*c[2]*s[1];
-    const double x3 = s[0]*x1 + s[0]*x2;
-    const double x4 = c[2]*x0;
-    const double x5 = -3.0/10.0*c[0]*s[1]*s[2] + c[0]*x4;
-    const double x6 = -x5;
-    const double x7 = qd[2]*x6;
-    const double x8 = (2.0/5.0)*c[1];
-    const double x9 = -c[0]*x8 - x5;
-    const double x10 = (2.0/5.0)*s[1];
-    const double x11 = s[0]*x10 + x3;
-    const double x12 = c[0]*x1 + c[0]*x2;
-    const double x13 = -x12;
-    const double x14 = -3.0/10.0*s[0]*s[1]*s[2] + s[0]*x4;
-    const double x15 = -x14;
-    const double x16 = qd[2]*x15;
-    const double x17 = -s[0]*x8 - x14;
-    const double x18 = -c[0]*x10 - x12;
-    const double x19 = x1 + x2;
-    const double x20 = -x19;
-    const double x21 = qd[2]*x20;
-    const double x22 = c[0]*qd[0];
-    const double x23 = s[0]*qd[0];
-    jdot_qd[0] = qd[0]*(qd[0]*x9 + qd[1]*x11 + qd[2]*x3) + qd[1]*(qd[0]*x11 + qd[1]*x9 + x7) + qd[2]*(qd[0]*x3 + qd[1]*x6 + x7);
-    jdot_qd[1] = qd[0]*(qd[0]*x17 + qd[1]*x18 + qd[2]*x13) + qd[1]*(qd[0]*x18 + qd[1]*x17 + x16) + qd[2]*(qd[0]*x13 + qd[1]*x15 + x16);
-    jdot_qd[2] = qd[1]*(qd[1]*(-x10 - x19) + x21) + qd[2]*(qd[1]*x20 + x21);
-    jdot_qd[3] = qd[1]*x22 + qd[2]*x22;
-    jdot_qd[4] = qd[1]*x23 + qd[2]*x23;
-    jdot_qd[5] = 0;
+    const double t0 = c[1]*s[2] + c[2]*s[1];
+    const double t1 = c[1]*c[2] - s[1]*s[2];
+    const double t2 = c[0]*qd[1];
+    const double t3 = 0.6*qd[2]*t1;
+    const double t4 = qd[2]*qd[2];
+    const double t5 = 0.3*c[0]*t1;
+    const double t6 = qd[0]*qd[0];
+    const double t7 = -0.4*c[0]*c[1] - t5;
+    const double t8 = qd[1]*qd[1];
+    const double t9 = qd[1]*s[0];
+    const double t10 = qd[2]*s[0];
+    const double t11 = 0.3*s[0]*t1;
+    const double t12 = -0.4*c[1]*s[0] - t11;
+    const double t13 = c[0]*qd[2];
+    Jdot_qd[0] = qd[0]*(0.8*s[1]*t9 + 0.6*t0*t10 + 0.6*t0*t9) - t2*t3 - t4*t5 + t6*t7 + t7*t8;
+    Jdot_qd[1] = qd[0]*(-0.8*s[1]*t2 - 0.6*t0*t13 - 0.6*t0*t2) - t11*t4 + t12*t6 + t12*t8 - t3*t9;
+    Jdot_qd[2] = -0.6*qd[1]*qd[2]*t0 - 0.3*t0*t4 + t8*(-0.4*s[1] - 0.3*t0);
+    Jdot_qd[3] = qd[0]*(t13 + t2);
+    Jdot_qd[4] = qd[0]*(t10 + t9);
+    Jdot_qd[5] = 0.0;
 }
 
-/* tool_point_jacobian (as derived): 22 mul, 10 add, 2 neg */
+/* tool_point_jacobian (recursive): 23 mul, 7 add, 3 cos, 3 sin, 2 neg */
 static void kernel_tool_point_jacobian(const double *s, const double *c, const double *q,
                                        double *Jp)
 {
     (void)q;
-    const double x0 = (2.0/5.0)*c[1];
-    const double x1 = (3.0/10.0)*c[2];
-    const double x2 = c[1]*x1;
-    const double x3 = (2.0/5.0)*s[1];
-    const double x4 = (3.0/10.0)*s[2];
-    const double x5 = c[1]*x4;
-    const double x6 = s[1]*x1;
-    const double x7 = c[0]*x5 + c[0]*x6;
-    const double x8 = s[1]*x4;
-    const double x9 = s[0]*x5 + s[0]*x6;
-    const double x10 = x2 - x8;
-    Jp[0] = (3.0/10.0)*s[0]*s[1]*s[2] - s[0]*x0 - s[0]*x2;
-    Jp[1] = -c[0]*x3 - x7;
-    Jp[2] = -x7;
-    Jp[3] = c[0]*x0 + c[0]*x2 - c[0]*x8;
-    Jp[4] = -s[0]*x3 - x9;
-    Jp[5] = -x9;
-    Jp[6] = 0;
-    Jp[7] = x0 + x10;
-    Jp[8] = x10;
+    const double t0 = c[1]*s[2] + c[2]*s[1];
+    const double t1 = c[1]*c[2] - s[1]*s[2];
+    const double t2 = 0.3*c[0]*t0;
+    const double t3 = 0.3*s[0]*t0;
+    Jp[0] = -0.4*c[1]*s[0] - 0.3*s[0]*t1;
+    Jp[1] = -0.4*c[0]*s[1] - t2;
+    Jp[2] = -t2;
+    Jp[3] = 0.4*c[0]*c[1] + 0.3*c[0]*t1;
+    Jp[4] = -0.4*s[0]*s[1] - t3;
+    Jp[5] = -t3;
+    Jp[7] = 0.4*c[1] + 0.3*t1;
+    Jp[8] = 0.3*t1;
+    Jp[6] = 0.0;
 }
 
-/* tool_point_jdot_qd (as derived): 50 mul, 29 add, 4 neg */
+/* tool_point_jdot_qd (recursive): 47 mul, 19 add, 3 cos, 3 sin */
 static void kernel_tool_point_jdot_qd(const double *s, const double *c, const double *q,
-                                      const double *qd, double *jpdot_qd)
+                                      const double *qd, double *Jpdot_qd)
 {
     (void)q;
-    const double x0 = (3.0/10.0)*c[1];
-    const double x1 = s[2]*x0;
-    const double x2 = (3.0/10.0)*c[2]*s[1];
-    const double x3 = s[0]*x1 + s[0]*x2;
-    const double x4 = c[2]*x0;
-    const double x5 = -3.0/10.0*c[0]*s[1]*s[2] + c[0]*x4;
-    const double x6 = -x5;
-    const double x7 = qd[2]*x6;
-    const double x8 = (2.0/5.0)*c[1];
-    const double x9 = -c[0]*x8 - x5;
-    const double x10 = (2.0/5.0)*s[1];
-    const double x11 = s[0]*x10 + x3;
-    const double x12 = c[0]*x1 + c[0]*x2;
-    const double x13 = -x12;
-    const double x14 = -3.0/10.0*s[0]*s[1]*s[2] + s[0]*x4;
-    const double x15 = -x14;
-    const double x16 = qd[2]*x15;
-    const double x17 = -s[0]*x8 - x14;
-    const double x18 = -c[0]*x10 - x12;
-    const double x19 = x1 + x2;
-    const double x20 = -x19;
-    const double x21 = qd[2]*x20;
-    jpdot_qd[0] = qd[0]*(qd[0]*x9 + qd[1]*x11 + qd[2]*x3) + qd[1]*(qd[0]*x11 + qd[1]*x9 + x7) + qd[2]*(qd[0]*x3 + qd[1]*x6 + x7);
-    jpdot_qd[1] = qd[0]*(qd[0]*x17 + qd[1]*x18 + qd[2]*x13) + qd[1]*(qd[0]*x18 + qd[1]*x17 + x16) + qd[2]*(qd[0]*x13 + qd[1]*x15 + x16);
-    jpdot_qd[2] = qd[1]*(qd[1]*(-x10 - x19) + x21) + qd[2]*(qd[1]*x20 + x21);
+    const double t0 = c[1]*s[2] + c[2]*s[1];
+    const double t1 = c[1]*c[2] - s[1]*s[2];
+    const double t2 = c[0]*qd[1];
+    const double t3 = 0.6*qd[2]*t1;
+    const double t4 = qd[2]*qd[2];
+    const double t5 = 0.3*c[0]*t1;
+    const double t6 = qd[0]*qd[0];
+    const double t7 = -0.4*c[0]*c[1] - t5;
+    const double t8 = qd[1]*qd[1];
+    const double t9 = qd[1]*s[0];
+    const double t10 = 0.6*qd[2]*t0;
+    const double t11 = 0.3*s[0]*t1;
+    const double t12 = -0.4*c[1]*s[0] - t11;
+    Jpdot_qd[0] = qd[0]*(s[0]*t10 + 0.8*s[1]*t9 + 0.6*t0*t9) - t2*t3 - t4*t5 + t6*t7 + t7*t8;
+    Jpdot_qd[1] = qd[0]*(-c[0]*t10 - 0.8*s[1]*t2 - 0.6*t0*t2) - t11*t4 + t12*t6 + t12*t8 - t3*t9;
+    Jpdot_qd[2] = -qd[1]*t10 - 0.3*t0*t4 + t8*(-0.4*s[1] - 0.3*t0);
 }
 
 /* e = q_des - q, v0 = qd_des + Lambda e, a0 = qdd_des + Lambda e', sigma = v0 - qd */
@@ -562,6 +509,34 @@ kernel_regressor(s, c, q, qd, v, a, r_Y);
     return OK;
 }
 
+int paper_arm_inverse_dynamics(const double *q, const double *qd, const double *qdd,
+                               const double *pi, double *tau)
+{
+    double s[N] = {0.0}, c[N] = {0.0}, r_tau[N];
+    if (!all_finite(q, N)) {
+        return -1;
+    }
+    if (!all_finite(qd, N)) {
+        return -2;
+    }
+    if (!all_finite(qdd, N)) {
+        return -3;
+    }
+    if (!all_finite(pi, P)) {
+        return -4;
+    }
+    c[1] = cos(q[1]);
+    s[1] = sin(q[1]);
+    c[2] = cos(q[2]);
+    s[2] = sin(q[2]);
+kernel_inverse_dynamics(s, c, q, qd, qdd, pi, r_tau);
+    if (!all_finite(r_tau, N)) {
+        return ERR_NOT_FINITE;
+    }
+    copy(tau, r_tau, N);
+    return OK;
+}
+
 int paper_arm_tool_position(const double *q, double *p)
 {
     double s[N] = {0.0}, c[N] = {0.0}, r_p[3];
@@ -686,42 +661,6 @@ kernel_tool_point_jdot_qd(s, c, q, qd, r_jpdot_qd);
         return ERR_NOT_FINITE;
     }
     copy(jpdot_qd, r_jpdot_qd, 3);
-    return OK;
-}
-
-int paper_arm_inverse_dynamics(const double *q, const double *qd, const double *qdd,
-                               const double *pi, double *tau)
-{
-    double s[N] = {0.0}, c[N] = {0.0}, H[N * N], h[N];
-    int i, j;
-    if (!all_finite(q, N)) {
-        return -1;
-    }
-    if (!all_finite(qd, N)) {
-        return -2;
-    }
-    if (!all_finite(qdd, N)) {
-        return -3;
-    }
-    if (!all_finite(pi, P)) {
-        return -4;
-    }
-    c[1] = cos(q[1]);
-    s[1] = sin(q[1]);
-    c[2] = cos(q[2]);
-    s[2] = sin(q[2]);
-kernel_dynamics(s, c, q, qd, pi, H, h);
-    for (i = 0; i < N; ++i) {
-        double t = h[i];
-        for (j = 0; j < N; ++j) {
-            t += H[i * N + j] * qdd[j];
-        }
-        h[i] = t;
-    }
-    if (!all_finite(h, N)) {
-        return ERR_NOT_FINITE;
-    }
-    copy(tau, h, N);
     return OK;
 }
 

@@ -56,7 +56,7 @@ extern const double paper_arm_param_sets[PAPER_ARM_N_PARAM_SETS][PAPER_ARM_N_PAR
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  pi         in  [P]     model parameters, in paper_arm_param_names order [SI (kg, kg m, kg m^2)]
  *   3  H          out [N * N] joint-space inertia matrix [kg m^2]
- * Operations (sympy): 4 sin/cos calls (once per call); mass_matrix: 16 mul, 13 add
+ * Operations (recursive): 4 sin/cos calls (once per call); mass_matrix: 15 mul, 10 add, 2 cos, 2 sin
  */
 int paper_arm_mass_matrix(const double *q, const double *pi, double *H);
 
@@ -67,7 +67,8 @@ int paper_arm_mass_matrix(const double *q, const double *pi, double *H);
  *   2  qd         in  [N]     joint rates q' [rad/s or m/s]
  *   3  pi         in  [P]     model parameters, in paper_arm_param_names order [SI (kg, kg m, kg m^2)]
  *   4  C          out [N * N] Coriolis/centrifugal matrix (Christoffel form) [kg m^2/s]
- * Operations (sympy): 4 sin/cos calls (once per call); coriolis_matrix: 31 mul, 12 add, 3 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); coriolis_matrix: 20 mul, 9 add, 5 neg, 2 cos, 2
+ *   sin
  */
 int paper_arm_coriolis_matrix(const double *q, const double *qd, const double *pi, double *C);
 
@@ -76,7 +77,7 @@ int paper_arm_coriolis_matrix(const double *q, const double *qd, const double *p
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  pi         in  [P]     model parameters, in paper_arm_param_names order [SI (kg, kg m, kg m^2)]
  *   3  G          out [N]     gravity torques [N m]
- * Operations (sympy): 4 sin/cos calls (once per call); gravity: 7 mul, 3 add
+ * Operations (recursive): 4 sin/cos calls (once per call); gravity: 8 mul, 3 add, 2 cos, 2 sin
  */
 int paper_arm_gravity(const double *q, const double *pi, double *G);
 
@@ -87,7 +88,7 @@ int paper_arm_gravity(const double *q, const double *pi, double *G);
  *   3  v          in  [N]     the velocity slot of Y(q, q', v, a) pi = H a + C(q, q') v + G [rad/s or m/s]
  *   4  a          in  [N]     the acceleration slot of Y [rad/s^2 or m/s^2]
  *   5  Y          out [N * P] regressor: Y[i*P + k] in C [N m per unit of pi_k]
- * Operations (sympy): 4 sin/cos calls (once per call); regressor: 70 mul, 41 add, 1 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); regressor: 51 mul, 26 add, 2 cos, 2 sin
  */
 int paper_arm_regressor(const double *q, const double *qd, const double *v, const double *a,
                         double *Y);
@@ -99,7 +100,7 @@ int paper_arm_regressor(const double *q, const double *qd, const double *v, cons
  *   3  qdd        in  [N]     joint accelerations q'' [rad/s^2 or m/s^2]
  *   4  pi         in  [P]     model parameters, in paper_arm_param_names order [SI (kg, kg m, kg m^2)]
  *   5  tau        out [N]     joint torques (forces for prismatic joints) [N m or N]
- * Operations (sympy): 4 sin/cos calls (once per call); dynamics: 79 mul, 45 add
+ * Operations (recursive): 4 sin/cos calls (once per call); inverse_dynamics: 59 mul, 36 add, 2 cos, 2 sin
  */
 int paper_arm_inverse_dynamics(const double *q, const double *qd, const double *qdd,
                                const double *pi, double *tau);
@@ -113,7 +114,7 @@ int paper_arm_inverse_dynamics(const double *q, const double *qd, const double *
  *   5  qdd        out [N]     joint accelerations q'' [rad/s^2 or m/s^2]
  *   Solves through the Cholesky factor of H; returns PAPER_ARM_ERR_SINGULAR when H(q) is not
  *   positive definite for pi.
- * Operations (sympy): 4 sin/cos calls (once per call); dynamics: 79 mul, 45 add
+ * Operations (recursive): 4 sin/cos calls (once per call); dynamics: 57 mul, 31 add, 2 cos, 2 sin
  */
 int paper_arm_forward_dynamics(const double *q, const double *qd, const double *tau,
                                const double *pi, double *qdd);
@@ -122,7 +123,7 @@ int paper_arm_forward_dynamics(const double *q, const double *qd, const double *
  * paper_arm_tool_position: Tool point position.
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  p          out [3]     origin of the tool frame (the tool point) in the base frame [m]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_position: 14 mul, 7 add
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_position: 14 mul, 6 add, 3 cos, 3 sin
  */
 int paper_arm_tool_position(const double *q, double *p);
 
@@ -131,7 +132,7 @@ int paper_arm_tool_position(const double *q, double *p);
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  p          out [3]     origin of the tool frame (the tool point) in the base frame [m]
  *   3  R          out [3 * 3] rotation base <- tool frame [1]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_pose: 22 mul, 13 add, 1 neg
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_pose: 16 mul, 6 add, 3 cos, 3 neg, 3 sin
  */
 int paper_arm_tool_pose(const double *q, double *p, double *R);
 
@@ -139,7 +140,8 @@ int paper_arm_tool_pose(const double *q, double *p, double *R);
  * paper_arm_tool_jacobian: Tool frame Jacobian, 6 x N: [v; w] = J q'.
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  J          out [6 * N] tool frame Jacobian [v; w], base frame: linear velocity of p on top [m/rad; 1]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_jacobian: 22 mul, 10 add, 3 neg
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_jacobian: 23 mul, 7 add, 4 neg, 3 cos, 3
+ *   sin
  */
 int paper_arm_tool_jacobian(const double *q, double *J);
 
@@ -149,7 +151,7 @@ int paper_arm_tool_jacobian(const double *q, double *J);
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  qd         in  [N]     joint rates q' [rad/s or m/s]
  *   3  jdot_qd    out [6]     J'(q, q') q' of the tool frame Jacobian [m/s^2; rad/s^2]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_jdot_qd: 56 mul, 31 add, 4 neg
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_jdot_qd: 53 mul, 21 add, 3 cos, 3 sin
  */
 int paper_arm_tool_jdot_qd(const double *q, const double *qd, double *jdot_qd);
 
@@ -157,7 +159,8 @@ int paper_arm_tool_jdot_qd(const double *q, const double *qd, double *jdot_qd);
  * paper_arm_tool_point_jacobian: Tool point Jacobian, 3 x N.
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  Jp         out [3 * N] tool point Jacobian dp/dq (the top rows of J) [m/rad]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_point_jacobian: 22 mul, 10 add, 2 neg
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_point_jacobian: 23 mul, 7 add, 3 cos, 3
+ *   sin, 2 neg
  */
 int paper_arm_tool_point_jacobian(const double *q, double *Jp);
 
@@ -166,7 +169,8 @@ int paper_arm_tool_point_jacobian(const double *q, double *Jp);
  *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
  *   2  qd         in  [N]     joint rates q' [rad/s or m/s]
  *   3  jpdot_qd   out [3]     Jp'(q, q') q' [m/s^2]
- * Operations (sympy): 6 sin/cos calls (once per call); tool_point_jdot_qd: 50 mul, 29 add, 4 neg
+ * Operations (recursive): 6 sin/cos calls (once per call); tool_point_jdot_qd: 47 mul, 19 add, 3 cos, 3
+ *   sin
  */
 int paper_arm_tool_point_jdot_qd(const double *q, const double *qd, double *jpdot_qd);
 
@@ -191,7 +195,7 @@ int paper_arm_tool_point_jdot_qd(const double *q, const double *qd, double *jpdo
  *   rate is negative, or pi_hat_k >= pi_hi_k and the rate is positive. Both NULL: no projection;
  *   exactly one NULL is invalid (-10 or -11), and so are kpi_k <= 0 (-9) and
  *   an empty box, pi_lo_k > pi_hi_k (-11).
- * Operations (sympy): 4 sin/cos calls (once per call); regressor: 70 mul, 41 add, 1 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); regressor: 51 mul, 26 add, 2 cos, 2 sin
  */
 int paper_arm_adaptive_step(const double *q, const double *qd, const double *q_des,
                             const double *qd_des, const double *qdd_des, const double *pi_hat,
@@ -219,7 +223,7 @@ int paper_arm_adaptive_step(const double *q, const double *qd, const double *q_d
  *   Eq. 30: u_k = rho_k sgn(w_k) if |w_k| > eps_k, else rho_k w_k / eps_k.
  *   Eq. 27 (norm_bound != 0): r = ||rho||, u = r w / ||w|| if ||w|| > eps[0], else r w / eps[0].
  *   Invalid: rho_k < 0 (-7), eps_k <= 0 (-8). u may be NULL.
- * Operations (sympy): 4 sin/cos calls (once per call); regressor: 70 mul, 41 add, 1 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); regressor: 51 mul, 26 add, 2 cos, 2 sin
  */
 int paper_arm_robust_step(const double *q, const double *qd, const double *q_des,
                           const double *qd_des, const double *qdd_des, const double *pi0,
@@ -240,7 +244,7 @@ int paper_arm_robust_step(const double *q, const double *qd, const double *q_des
  *   9  tau        out [N]     joint torques (forces for prismatic joints) [N m or N]
  *   e = q_des - q, v0 = qd_des + Lambda e, a0 = qdd_des + Lambda (qd_des - qd), sigma = v0 - qd.
  *   No adaptation and no robust term: pi0 stays what it is given.
- * Operations (sympy): 4 sin/cos calls (once per call); regressor: 70 mul, 41 add, 1 neg
+ * Operations (recursive): 4 sin/cos calls (once per call); regressor: 51 mul, 26 add, 2 cos, 2 sin
  */
 int paper_arm_computed_torque_step(const double *q, const double *qd, const double *q_des,
                                    const double *qd_des, const double *qdd_des, const double *pi0,

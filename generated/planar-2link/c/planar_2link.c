@@ -64,196 +64,171 @@ static void copy(double *y, const double *x, int m)
     }
 }
 
-/* mass_matrix (trig normal form): 2 add, 2 mul */
+/* mass_matrix (recursive): 2 add, 2 mul, 1 cos */
 static void kernel_mass_matrix(const double *s, const double *c, const double *q, const double *pi,
                                double *H)
 {
     (void)s;
     (void)q;
-    const double x0 = c[1]*pi[1];
-    const double x1 = pi[2] + x0;
-    H[0] = pi[0] + 2*x0;
-    H[1] = x1;
-    H[2] = x1;
+    const double t0 = c[1]*pi[1];
+    const double t1 = pi[2] + t0;
+    H[0] = pi[0] + 2.0*t0;
+    H[1] = t1;
+    H[2] = t1;
     H[3] = pi[2];
 }
 
-/* coriolis_matrix (as derived): 3 mul, 1 add, 1 neg */
+/* coriolis_matrix (recursive): 3 mul, 1 add, 1 neg, 1 sin */
 static void kernel_coriolis_matrix(const double *s, const double *c, const double *q,
                                    const double *qd, const double *pi, double *C)
 {
     (void)c;
     (void)q;
-    const double x0 = s[1]*pi[1];
-    const double x1 = qd[1]*x0;
-    const double x2 = qd[0]*x0;
-    C[0] = -x1;
-    C[1] = -x1 - x2;
-    C[2] = x2;
-    C[3] = 0;
+    const double t0 = pi[1]*s[1];
+    const double t1 = qd[1]*t0;
+    const double t2 = qd[0]*t0;
+    C[0] = -t1;
+    C[1] = -t1 - t2;
+    C[2] = t2;
+    C[3] = 0.0;
 }
 
-/* gravity (as derived): 6 mul, 2 add */
+/* gravity (recursive): 6 mul, 2 add, 2 cos, 2 sin */
 static void kernel_gravity(const double *s, const double *c, const double *q, const double *pi,
                            double *G)
 {
     (void)q;
-    const double x0 = (981.0/100.0)*c[0];
-    const double x1 = pi[4]*(c[1]*x0 - 981.0/100.0*s[0]*s[1]);
-    G[0] = pi[3]*x0 + x1;
-    G[1] = x1;
+    const double t0 = 9.81*pi[4]*(c[0]*c[1] - s[0]*s[1]);
+    G[0] = 9.81*c[0]*pi[3] + t0;
+    G[1] = t0;
 }
 
-/* regressor (trig normal form): 12 mul, 7 add */
+/* regressor (recursive): 13 mul, 7 add, 2 cos, 2 sin */
 static void kernel_regressor(const double *s, const double *c, const double *q, const double *qd,
                              const double *v, const double *a, double *Y)
 {
     (void)q;
-    const double x0 = c[1]*a[0];
-    const double x1 = s[1]*v[1];
-    const double x2 = s[1]*v[0];
-    const double x3 = (981.0/100.0)*c[0];
-    const double x4 = c[1]*x3 - 981.0/100.0*s[0]*s[1];
+    const double t0 = a[0]*c[1];
+    const double t1 = s[1]*v[1];
+    const double t2 = s[1]*v[0];
+    const double t3 = 9.81*c[0]*c[1] - 9.81*s[0]*s[1];
     Y[0] = a[0];
-    Y[1] = c[1]*a[1] - qd[0]*x1 + qd[1]*(-x1 - x2) + 2*x0;
+    Y[1] = a[1]*c[1] - qd[0]*t1 + qd[1]*(-t1 - t2) + 2.0*t0;
     Y[2] = a[1];
-    Y[3] = x3;
-    Y[4] = x4;
-    Y[5] = 0;
-    Y[6] = qd[0]*x2 + x0;
+    Y[3] = 9.81*c[0];
+    Y[4] = t3;
+    Y[6] = qd[0]*t2 + t0;
     Y[7] = a[0] + a[1];
-    Y[8] = 0;
-    Y[9] = x4;
+    Y[9] = t3;
+    Y[5] = Y[8] = 0.0;
 }
 
-/* dynamics (trig normal form): 16 mul, 7 add */
+/* dynamics (recursive): 17 mul, 7 add, 2 cos, 2 sin */
 static void kernel_dynamics(const double *s, const double *c, const double *q, const double *qd,
                             const double *pi, double *H, double *h)
 {
     (void)q;
-    const double x0 = c[1]*pi[1];
-    const double x1 = pi[2] + x0;
-    const double x2 = (981.0/100.0)*c[0];
-    const double x3 = s[1]*pi[1];
-    const double x4 = pi[4]*(c[1]*x2 - 981.0/100.0*s[0]*s[1]);
-    H[0] = pi[0] + 2*x0;
-    H[1] = x1;
-    H[2] = x1;
+    const double t0 = c[1]*pi[1];
+    const double t1 = pi[2] + t0;
+    const double t2 = pi[1]*s[1];
+    const double t3 = pi[4]*(9.81*c[0]*c[1] - 9.81*s[0]*s[1]);
+    H[0] = pi[0] + 2.0*t0;
+    H[1] = t1;
+    H[2] = t1;
     H[3] = pi[2];
-    h[0] = pi[3]*x2 - 2*qd[0]*qd[1]*x3 - qd[1]*qd[1]*x3 + x4;
-    h[1] = qd[0]*qd[0]*x3 + x4;
+    h[0] = 9.81*c[0]*pi[3] - 2.0*qd[0]*qd[1]*t2 - qd[1]*qd[1]*t2 + t3;
+    h[1] = qd[0]*qd[0]*t2 + t3;
 }
 
-/* tool_position (as derived): 6 mul, 4 add */
+/* inverse_dynamics (recursive): 21 mul, 11 add, 2 cos, 2 sin */
+static void kernel_inverse_dynamics(const double *s, const double *c, const double *q,
+                                    const double *qd, const double *qdd, const double *pi,
+                                    double *tau)
+{
+    (void)q;
+    const double t0 = pi[1]*s[1];
+    const double t1 = c[1]*pi[1];
+    const double t2 = pi[2] + t1;
+    const double t3 = pi[4]*(9.81*c[0]*c[1] - 9.81*s[0]*s[1]);
+    tau[0] = 9.81*c[0]*pi[3] - 2.0*qd[0]*qd[1]*t0 - qd[1]*qd[1]*t0 + qdd[0]*(pi[0] + 2.0*t1) + qdd[1]*t2 + t3;
+    tau[1] = pi[2]*qdd[1] + qd[0]*qd[0]*t0 + qdd[0]*t2 + t3;
+}
+
+/* tool_position (recursive): 6 mul, 4 add, 2 cos, 2 sin */
 static void kernel_tool_position(const double *s, const double *c, const double *q, double *p)
 {
     (void)q;
-    const double x0 = (4.0/5.0)*c[1];
-    const double x1 = (4.0/5.0)*s[1];
-    p[0] = c[0]*x0 + c[0] - s[0]*x1;
-    p[1] = 0;
-    p[2] = c[0]*x1 + s[0]*x0 + s[0];
+    p[0] = c[0] + 0.8*(c[0]*c[1] - s[0]*s[1]);
+    p[2] = s[0] - 0.8*(-c[0]*s[1] - c[1]*s[0]);
+    p[1] = 0.0;
 }
 
-/* tool_pose (as derived): 8 mul, 6 add, 1 neg */
+/* tool_pose (recursive): 6 mul, 4 add, 2 cos, 2 sin, 1 neg */
 static void kernel_tool_pose(const double *s, const double *c, const double *q, double *p,
                              double *R)
 {
     (void)q;
-    const double x0 = c[0]*c[1];
-    const double x1 = s[0]*s[1];
-    const double x2 = c[0]*s[1];
-    const double x3 = c[1]*s[0];
-    const double x4 = x0 - x1;
-    const double x5 = x2 + x3;
-    p[0] = c[0] + (4.0/5.0)*x0 - 4.0/5.0*x1;
-    p[1] = 0;
-    p[2] = s[0] + (4.0/5.0)*x2 + (4.0/5.0)*x3;
-    R[0] = x4;
-    R[1] = 0;
-    R[2] = -x5;
-    R[3] = 0;
-    R[4] = 1;
-    R[5] = 0;
-    R[6] = x5;
-    R[7] = 0;
-    R[8] = x4;
+    const double t0 = c[0]*c[1] - s[0]*s[1];
+    const double t1 = -c[0]*s[1] - c[1]*s[0];
+    p[0] = c[0] + 0.8*t0;
+    p[2] = s[0] - 0.8*t1;
+    R[0] = t0;
+    R[2] = t1;
+    R[4] = 1.0;
+    R[6] = -t1;
+    R[8] = t0;
+    p[1] = R[1] = R[3] = R[5] = R[7] = 0.0;
 }
 
-/* tool_jacobian (as derived): 6 mul, 4 add, 1 neg */
+/* tool_jacobian (recursive): 8 mul, 4 add, 2 cos, 2 sin, 1 neg */
 static void kernel_tool_jacobian(const double *s, const double *c, const double *q, double *J)
 {
     (void)q;
-    const double x0 = (4.0/5.0)*s[1];
-    const double x1 = (4.0/5.0)*c[1];
-    const double x2 = c[0]*x0 + s[0]*x1;
-    const double x3 = c[0]*x1 - s[0]*x0;
-    J[0] = -s[0] - x2;
-    J[1] = -x2;
-    J[2] = 0;
-    J[3] = 0;
-    J[4] = c[0] + x3;
-    J[5] = x3;
-    J[6] = 0;
-    J[7] = 0;
-    J[8] = -1;
-    J[9] = -1;
-    J[10] = 0;
-    J[11] = 0;
+    const double t0 = 0.8*c[0]*s[1] + 0.8*c[1]*s[0];
+    const double t1 = 0.8*c[0]*c[1] - 0.8*s[0]*s[1];
+    J[0] = -s[0] - t0;
+    J[1] = -t0;
+    J[4] = c[0] + t1;
+    J[5] = t1;
+    J[8] = -1.0;
+    J[9] = -1.0;
+    J[2] = J[3] = J[6] = J[7] = J[10] = J[11] = 0.0;
 }
 
-/* tool_jdot_qd (as derived): 17 mul, 10 add, 2 neg */
+/* tool_jdot_qd (recursive): 14 mul, 5 add, 5 neg, 2 cos, 2 sin */
 static void kernel_tool_jdot_qd(const double *s, const double *c, const double *q, const double *qd,
-                                double *jdot_qd)
+                                double *Jdot_qd)
 {
     (void)q;
-    const double x0 = (4.0/5.0)*c[0];
-    const double x1 = c[1]*x0 - 4.0/5.0*s[0]*s[1];
-    const double x2 = -x1;
-    const double x3 = qd[1]*x2;
-    const double x4 = (4.0/5.0)*c[1]*s[0] + s[1]*x0;
-    const double x5 = -x4;
-    const double x6 = qd[1]*x5;
-    jdot_qd[0] = qd[0]*(qd[0]*(-c[0] - x1) + x3) + qd[1]*(qd[0]*x2 + x3);
-    jdot_qd[1] = 0;
-    jdot_qd[2] = qd[0]*(qd[0]*(-s[0] - x4) + x6) + qd[1]*(qd[0]*x5 + x6);
-    jdot_qd[3] = 0;
-    jdot_qd[4] = 0;
-    jdot_qd[5] = 0;
+    const double t0 = -qd[0] - qd[1];
+    Jdot_qd[0] = ((-0.8*(c[0]*c[1] - s[0]*s[1])*t0)*t0) + (-qd[0]*(c[0]*qd[0]));
+    Jdot_qd[2] = (-t0*(-0.8*(-c[0]*s[1] - c[1]*s[0])*t0)) + (qd[0]*(-qd[0]*s[0]));
+    Jdot_qd[1] = Jdot_qd[3] = Jdot_qd[4] = Jdot_qd[5] = 0.0;
 }
 
-/* tool_point_jacobian (as derived): 6 mul, 4 add, 1 neg */
+/* tool_point_jacobian (recursive): 8 mul, 4 add, 2 cos, 2 sin, 1 neg */
 static void kernel_tool_point_jacobian(const double *s, const double *c, const double *q,
                                        double *Jp)
 {
     (void)q;
-    const double x0 = (4.0/5.0)*s[1];
-    const double x1 = (4.0/5.0)*c[1];
-    const double x2 = c[0]*x0 + s[0]*x1;
-    const double x3 = c[0]*x1 - s[0]*x0;
-    Jp[0] = -s[0] - x2;
-    Jp[1] = -x2;
-    Jp[2] = 0;
-    Jp[3] = 0;
-    Jp[4] = c[0] + x3;
-    Jp[5] = x3;
+    const double t0 = 0.8*c[0]*s[1] + 0.8*c[1]*s[0];
+    const double t1 = 0.8*c[0]*c[1] - 0.8*s[0]*s[1];
+    Jp[0] = -s[0] - t0;
+    Jp[1] = -t0;
+    Jp[4] = c[0] + t1;
+    Jp[5] = t1;
+    Jp[2] = Jp[3] = 0.0;
 }
 
-/* tool_point_jdot_qd (as derived): 17 mul, 10 add, 2 neg */
+/* tool_point_jdot_qd (recursive): 14 mul, 5 add, 5 neg, 2 cos, 2 sin */
 static void kernel_tool_point_jdot_qd(const double *s, const double *c, const double *q,
-                                      const double *qd, double *jpdot_qd)
+                                      const double *qd, double *Jpdot_qd)
 {
     (void)q;
-    const double x0 = (4.0/5.0)*c[0];
-    const double x1 = c[1]*x0 - 4.0/5.0*s[0]*s[1];
-    const double x2 = -x1;
-    const double x3 = qd[1]*x2;
-    const double x4 = (4.0/5.0)*c[1]*s[0] + s[1]*x0;
-    const double x5 = -x4;
-    const double x6 = qd[1]*x5;
-    jpdot_qd[0] = qd[0]*(qd[0]*(-c[0] - x1) + x3) + qd[1]*(qd[0]*x2 + x3);
-    jpdot_qd[1] = 0;
-    jpdot_qd[2] = qd[0]*(qd[0]*(-s[0] - x4) + x6) + qd[1]*(qd[0]*x5 + x6);
+    const double t0 = -qd[0] - qd[1];
+    Jpdot_qd[0] = ((-0.8*(c[0]*c[1] - s[0]*s[1])*t0)*t0) + (-qd[0]*(c[0]*qd[0]));
+    Jpdot_qd[2] = (-t0*(-0.8*(-c[0]*s[1] - c[1]*s[0])*t0)) + (qd[0]*(-qd[0]*s[0]));
+    Jpdot_qd[1] = 0.0;
 }
 
 /* e = q_des - q, v0 = qd_des + Lambda e, a0 = qdd_des + Lambda e', sigma = v0 - qd */
@@ -399,6 +374,34 @@ kernel_regressor(s, c, q, qd, v, a, r_Y);
     return OK;
 }
 
+int planar_2link_inverse_dynamics(const double *q, const double *qd, const double *qdd,
+                                  const double *pi, double *tau)
+{
+    double s[N] = {0.0}, c[N] = {0.0}, r_tau[N];
+    if (!all_finite(q, N)) {
+        return -1;
+    }
+    if (!all_finite(qd, N)) {
+        return -2;
+    }
+    if (!all_finite(qdd, N)) {
+        return -3;
+    }
+    if (!all_finite(pi, P)) {
+        return -4;
+    }
+    c[0] = cos(q[0]);
+    s[0] = sin(q[0]);
+    c[1] = cos(q[1]);
+    s[1] = sin(q[1]);
+kernel_inverse_dynamics(s, c, q, qd, qdd, pi, r_tau);
+    if (!all_finite(r_tau, N)) {
+        return ERR_NOT_FINITE;
+    }
+    copy(tau, r_tau, N);
+    return OK;
+}
+
 int planar_2link_tool_position(const double *q, double *p)
 {
     double s[N] = {0.0}, c[N] = {0.0}, r_p[3];
@@ -511,42 +514,6 @@ kernel_tool_point_jdot_qd(s, c, q, qd, r_jpdot_qd);
         return ERR_NOT_FINITE;
     }
     copy(jpdot_qd, r_jpdot_qd, 3);
-    return OK;
-}
-
-int planar_2link_inverse_dynamics(const double *q, const double *qd, const double *qdd,
-                                  const double *pi, double *tau)
-{
-    double s[N] = {0.0}, c[N] = {0.0}, H[N * N], h[N];
-    int i, j;
-    if (!all_finite(q, N)) {
-        return -1;
-    }
-    if (!all_finite(qd, N)) {
-        return -2;
-    }
-    if (!all_finite(qdd, N)) {
-        return -3;
-    }
-    if (!all_finite(pi, P)) {
-        return -4;
-    }
-    c[0] = cos(q[0]);
-    s[0] = sin(q[0]);
-    c[1] = cos(q[1]);
-    s[1] = sin(q[1]);
-kernel_dynamics(s, c, q, qd, pi, H, h);
-    for (i = 0; i < N; ++i) {
-        double t = h[i];
-        for (j = 0; j < N; ++j) {
-            t += H[i * N + j] * qdd[j];
-        }
-        h[i] = t;
-    }
-    if (!all_finite(h, N)) {
-        return ERR_NOT_FINITE;
-    }
-    copy(tau, h, N);
     return OK;
 }
 
