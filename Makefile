@@ -36,7 +36,7 @@ test: setup-test
 	$(PY) -m pytest
 
 test-slow: setup-test
-	$(PY) -m pytest -m slow || test $$? -eq 5  # 5: no test is marked slow
+	$(PY) -m pytest -m slow
 
 # The paper's Figs. 2-7: (line, semicircle) x (adaptive, robust, computed torque), into results/.
 demo: generate

@@ -126,3 +126,21 @@ def wrap_declaration(head: str, params: list[str], width: int = 100) -> str:
 def c_double(x: float) -> str:
     r = repr(float(x))
     return r if any(ch in r for ch in ".eEn") else r + ".0"
+
+
+class CCode(str):
+    """Text the emitter wrote itself (statements, declarations, numbers, its own comments): it goes
+    into the C as it is. Every other string of a template's context is escaped (``c_text``)."""
+
+
+_CONTROL = {chr(c): "?" for c in range(32)} | {"\x7f": "?"}
+
+
+def c_text(s: str) -> str:
+    """``s`` made safe inside a C comment and a C string literal alike (and on one line of a
+    Makefile or Markdown): no comment delimiter, no quote or backslash that ends or escapes a
+    string, no line break or control character; non-ASCII becomes '?'."""
+    out = s.replace("\\", "\\\\").replace('"', '\\"').replace("*/", "* /").replace("/*", "/ *")
+    out = out.replace("\n", "\\n").replace("\r", "\\r").replace("\t", " ")
+    out = "".join(_CONTROL.get(ch, ch) if ord(ch) < 128 else "?" for ch in out)
+    return out

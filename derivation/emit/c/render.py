@@ -23,7 +23,7 @@ from coopgen.control import CONTROLLERS
 
 from ...derive.system import DerivedSystem
 from .kernels import Kernel, casadi_kernels, form_of, sympy_kernels, tape_kernels
-from .printer import c_double, ops_summary, wrap_declaration
+from .printer import CCode, c_double, c_text, ops_summary, wrap_declaration
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 FOLDER = "c"  # <system>/c/ holds a system's C
@@ -84,9 +84,9 @@ def _function(
             {
                 "name": arg.name,
                 "position": position,
-                "length": arg.c_length(),
-                "unit": arg.unit,
-                "doc": arg.doc,
+                "length": CCode(arg.c_length()),
+                "unit": CCode(arg.unit),
+                "doc": CCode(arg.doc),
                 "output": arg.name in spec.outputs,
                 "flag": arg.flag,
                 "nullable": arg.nullable,
@@ -98,13 +98,13 @@ def _function(
     return {
         "name": spec.name,
         "c_name": spec.c_name,
-        "signature": c_signature(prefix, spec, table),
-        "summary": spec.summary,
+        "signature": CCode(c_signature(prefix, spec, table)),
+        "summary": CCode(spec.summary),
         "args": args,
         "pos": {a["name"]: a["position"] for a in args},
         "kernels": plan,
         "trig": trig,
-        "ops": ops,
+        "ops": CCode(ops),
         "one_kernel": spec.name in ONE_KERNEL or plan == [spec.name],
         "closure": closure and (spec.name in CLOSED_CHAIN or controller is not None),
         "controller": controller,
@@ -135,7 +135,7 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
         functions.append(
             _function(prefix, ctrl.step, table, kernels, ["regressor"], ctrl.name, form, closure)
         )
-    param_sets = [{"name": k, "numbers": [c_double(x) for x in v]} for k, v in sys.param_sets.items()]
+    param_sets = [{"name": k, "numbers": [CCode(c_double(x)) for x in v]} for k, v in sys.param_sets.items()]
     return {
         "system": sys.name,
         "kind": sys.kind,
@@ -152,9 +152,9 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
         "functions": functions,
         "by_name": {f["name"]: f for f in functions},
         "closure": closure,
-        "gravity": c_double(sys.gravity),
+        "gravity": CCode(c_double(sys.gravity)),
         "joints": [_joint(j) for j in sys.joints],
-        "example_q": [c_double(x) for x in example_state(sys)],
+        "example_q": [CCode(c_double(x)) for x in example_state(sys)],
     }
 
 
@@ -162,7 +162,7 @@ def _joint(j: dict[str, Any]) -> dict[str, Any]:
     """A joint's limits as C constants: HUGE_VAL where the description gives none."""
 
     def bound(value: float | None, sign: str) -> str:
-        return f"{sign}HUGE_VAL" if value is None else c_double(value)
+        return CCode(f"{sign}HUGE_VAL" if value is None else c_double(value))
 
     return {
         "name": j["name"],
@@ -193,10 +193,25 @@ RENDERED = (
 )
 
 
+def escape_context(value: Any) -> Any:
+    """Every string of a template context escaped for C (``c_text``), except the emitter's own
+    code (``CCode``); kernels carry code only. Rendering goes through here, so no name, title or
+    description text reaches the C unescaped, whatever the reader let through."""
+    if isinstance(value, CCode) or isinstance(value, Kernel):
+        return value
+    if isinstance(value, str):
+        return c_text(value)
+    if isinstance(value, dict):
+        return {k: escape_context(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return type(value)(escape_context(v) for v in value)
+    return value
+
+
 def render_system(sys: DerivedSystem, folder: Path, form: str | None = None) -> dict[str, Any]:
     """Write the system's C into ``folder``; return what model.json records (paths relative to
     the system's folder)."""
-    ctx = system_context(sys, form)
+    ctx = escape_context(system_context(sys, form))
     env = environment()
     folder.mkdir(parents=True, exist_ok=True)
     prefix = ctx["prefix"]
