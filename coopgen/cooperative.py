@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .errors import EvaluationError, InputError
+from .errors import NO_CLOSURE, EvaluationError, InputError
 
 if TYPE_CHECKING:
     from .model import Array, Model
@@ -42,20 +42,43 @@ def has_closure_check(model: Model) -> bool:
     return model.backend.has("constraint_residual")
 
 
-def check_closure(model: Model, q: Array) -> None:
-    """Raise :class:`EvaluationError` where the following arms cannot keep their contacts: there
-    the reduced dynamics would be numbers of an open chain, not of this system."""
-    residual = model.backend.call("constraint_residual", q).ravel()
-    if not np.all(np.isfinite(residual)) or np.max(np.abs(residual)) > RESIDUAL_TOL:
+def closure_residual(model: Model, q: Array) -> float:
+    """The largest distance (m) between a following arm's tool point and its contact at ``q``
+    (inf where it is not a number)."""
+    residual = np.asarray(model.backend.call("constraint_residual", q), dtype=float).ravel()
+    return float(np.max(np.abs(residual))) if np.all(np.isfinite(residual)) else float("inf")
+
+
+def closure_residuals(model: Model, Q: Array) -> Array:
+    """:func:`closure_residual` at every row of ``Q`` (m, n), in one CasADi call; inf for a row
+    that is not finite."""
+    Q = np.asarray(Q, dtype=float).reshape(-1, model.n)
+    out = np.full(len(Q), np.inf)
+    finite = np.all(np.isfinite(Q), axis=1)
+    if np.any(finite):
+        f = model.backend.casadi_function("constraint_residual")
+        R = np.abs(np.asarray(f.map(int(finite.sum()))(Q[finite].T).full()))
+        with np.errstate(invalid="ignore"):
+            out[finite] = np.where(np.all(np.isfinite(R), axis=0), np.max(R, axis=0), np.inf)
+    return out
+
+
+def check_closure(model: Model, q: Array, name: str = "q", arg: str = "q") -> None:
+    """Raise :class:`EvaluationError` (naming the function ``name`` and its argument ``arg``) where
+    the following arms cannot keep their contacts: there the reduced dynamics would be numbers of
+    an open chain, not of this system."""
+    residual = closure_residual(model, q)
+    if not residual <= RESIDUAL_TOL:
         raise EvaluationError(
-            f"q = {q.tolist()}: the following arms cannot keep their contacts (contact residual "
-            f"{np.max(np.abs(residual)):.3g} m); q is outside the closed chain's workspace"
+            f"{name}: {arg} = {np.round(q, 6).tolist()} is outside the closed chain's workspace: a "
+            f"following arm cannot keep its contact (contact residual {residual:.3g} m)",
+            NO_CLOSURE,
         )
 
 
 def arm_configurations(model: Model, q: Array) -> list[Array]:
     if has_closure_check(model):
-        check_closure(model, q)
+        check_closure(model, q, "arm_configurations")
     return _split(model, model.backend.call("arm_configurations", q).ravel())
 
 
@@ -71,7 +94,12 @@ def constraint_maps(model: Model, q: Array) -> list[Array]:
 
 def distribute(model: Model, q: Array, tau: Array, squeeze: float) -> list[Array]:
     W = model.backend.call("constraint_map", q)
-    P = W @ np.linalg.solve(W.T @ W, tau)
+    try:
+        P = W @ np.linalg.solve(W.T @ W, tau)
+    except np.linalg.LinAlgError:  # W loses rank only where the chain is singular
+        raise EvaluationError(
+            f"distribute: the constraint map W(q) has no full rank at q = {q.tolist()}"
+        ) from None
     if squeeze != 0.0:
         if not model.backend.has("squeeze_torques"):
             raise InputError(f"squeeze = {squeeze}: {model.name!r} has no contact line (it needs two grasps)")

@@ -1,7 +1,16 @@
 """The runtime's error types. Both are ``ValueError`` subclasses, so ``except ValueError`` catches
-every refusal of bad input; each message names the function and the argument."""
+every refusal of bad input; each message names the function and the argument.
+
+The reasons of an :class:`EvaluationError` are fixed phrases, the same on every backend (the C
+API's codes map onto them, see ``coopgen.backends.c``), so that a message reads the same whichever
+backend computed it.
+"""
 
 from __future__ import annotations
+
+NOT_FINITE = "the result is not finite"
+NOT_POSITIVE_DEFINITE = "H(q) is not positive definite for these parameters (no physical body has them)"
+NO_CLOSURE = "q is outside the closed chain's workspace (a following arm cannot keep its contact)"
 
 
 class InputError(ValueError):
@@ -10,4 +19,12 @@ class InputError(ValueError):
 
 class EvaluationError(ValueError):
     """A generated function's result is not finite, or the parameters make H(q) singular or
-    indefinite there: the inputs are valid numbers, but the model has no answer at them."""
+    indefinite there: the inputs are valid numbers, but the model has no answer at them.
+    ``reason`` is the fixed phrase of what went wrong (one of this module's constants)."""
+
+    def __init__(self, message: str, reason: str = NOT_FINITE):
+        super().__init__(message)
+        self.reason = reason
+
+    def __reduce__(self):  # noqa: ANN204 - keep the reason when pickled (process pools)
+        return (type(self), (str(self), self.reason))

@@ -17,12 +17,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import cooperative
-from .arrays import Array, as_array, as_vector
+from .arrays import Array, as_array, as_scalar, as_vector
 from .backends import Backend
 from .backends.casadi import CasadiBackend, system_sizes
 from .contract import ARGS, FUNCTIONS
 from .control import Controller
-from .errors import EvaluationError, InputError
+from .errors import NOT_FINITE, NOT_POSITIVE_DEFINITE, EvaluationError, InputError
 from .ik import Branch, PointKinematics, solve_ik
 from .schema import SystemInfo, read_system_info
 from .systems import MODEL_FILE, available_systems, find_system
@@ -106,10 +106,20 @@ class Model:
             else:
                 values.append(as_array(x, ARGS[arg_name].size(self.sizes), arg_name))
         if self._closure_checked and spec.inputs[0] == "q" and name in _CLOSED_CHAIN:
-            cooperative.check_closure(self, values[0])
-        out = self.backend.call(name, *values)
+            cooperative.check_closure(self, values[0], name)
+        try:
+            out = self.backend.call(name, *values)
+        except EvaluationError as exc:  # the C's codes: the same message as the checks below
+            raise EvaluationError(
+                f"{name}: {exc.reason} at {_describe(spec.inputs, values)}", exc.reason
+            ) from exc
         if not np.all(np.isfinite(out)):
-            raise EvaluationError(f"{name}: the result is not finite at {_describe(spec.inputs, values)}")
+            reason = NOT_FINITE
+            if name == "forward_dynamics" and not _positive_definite(
+                self.backend.call("H", values[0], values[3])
+            ):
+                reason = NOT_POSITIVE_DEFINITE  # CasADi's Cholesky of such an H is NaN
+            raise EvaluationError(f"{name}: {reason} at {_describe(spec.inputs, values)}", reason)
         return out
 
     # --- dynamics ----------------------------------------------------------------------------
@@ -157,9 +167,17 @@ class Model:
 
     def ik(self, p: ArrayLike, q0: ArrayLike | None = None) -> Array:
         """Joint angles that put the tool point at ``p`` (the description's preferred branch,
-        elbow-up for the paper's arm). A point out of reach raises ``ValueError``."""
+        elbow-up for the paper's arm). A point out of reach, or a starting guess ``q0`` beyond
+        +-``coopgen.ik.START_LIMIT``, raises :class:`InputError`."""
         start = None if q0 is None else as_vector(q0, self.n, "q0")
-        return solve_ik(self._point, as_vector(p, 3, "p"), start)
+        target = as_vector(p, 3, "p")
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):  # a far point overflows |p - tool|^2
+                return solve_ik(self._point, target, start)
+        except InputError as exc:  # a Newton step that overflowed to a non-finite q: nothing near
+            raise InputError(f"p = {target.tolist()}: out of reach of {self.name!r} ({exc})") from None
+        except ValueError as exc:  # the solver's refusals: out of reach, a start outside its domain
+            raise InputError(str(exc)) from None
 
     # --- controllers -------------------------------------------------------------------------
     def controller_step(
@@ -169,14 +187,28 @@ class Model:
         """One evaluation of ``ctrl`` (bound to this model) at a state and reference sample, with
         the controller's state ``x`` (pi_hat for the adaptive law): its C step on the C backend,
         its Python reference otherwise. Returns the step's outputs (tau first)."""
+        if not isinstance(ctrl, Controller):
+            raise InputError(f"ctrl: expected a coopgen.control.Controller, got {type(ctrl).__name__}")
         bound = ctrl.bind(self)
+        names = bound.step.inputs[:5]
+        reference = [as_vector(v, self.n, k) for v, k in zip((q, qd, q_des, qd_des, qdd_des), names)]
         state = bound.initial_state() if x is None else as_vector(x, len(bound.initial_state()), "x")
-        if not self.backend.has(bound.step.name):
-            return bound.reference_step(self, q, qd, q_des, qd_des, qdd_des, state)
-        reference = [
-            as_vector(v, self.n, k) for v, k in zip((q, qd, q_des, qd_des, qdd_des), bound.step.inputs)
-        ]
-        return tuple(self.backend.call_all(bound.step.name, *reference, *bound.step_inputs(state)))
+        name = bound.step.name
+        shown = (*names, "x")
+        if self._closure_checked:
+            cooperative.check_closure(self, reference[0], name)
+        try:
+            if self.backend.has(name):
+                out = tuple(self.backend.call_all(name, *reference, *bound.step_inputs(state)))
+            else:
+                out = bound.reference_step(self, *reference, state)
+        except EvaluationError as exc:
+            raise EvaluationError(
+                f"{name}: {exc.reason} at {_describe(shown, [*reference, state])}", exc.reason
+            ) from exc
+        if not all(np.all(np.isfinite(o)) for o in out):
+            raise EvaluationError(f"{name}: {NOT_FINITE} at {_describe(shown, [*reference, state])}")
+        return out
 
     # --- cooperative systems -----------------------------------------------------------------
     def arm_configurations(self, q: ArrayLike) -> list[Array]:
@@ -194,17 +226,33 @@ class Model:
         reduced torque. For a single arm, ``[tau]``."""
         qv, tv = as_vector(q, self.n, "q"), as_vector(tau, self.n, "tau")
         as_vector(qd, self.n, "qd")
-        if not np.isfinite(squeeze):
-            raise InputError(f"squeeze: must be finite, got {squeeze!r}")
+        s = as_scalar(squeeze, "squeeze")
         if not self.is_cooperative:
-            if squeeze != 0.0:
-                raise InputError(f"squeeze = {squeeze}: {self.name!r} is one arm, it has no contact line")
+            if s != 0.0:
+                raise InputError(f"squeeze = {s}: {self.name!r} is one arm, it has no contact line")
             return [tv.copy()]
-        return cooperative.distribute(self, qv, tv, float(squeeze))
+        if self._closure_checked:
+            cooperative.check_closure(self, qv, "distribute")
+        out = cooperative.distribute(self, qv, tv, s)
+        if not all(np.all(np.isfinite(P)) for P in out):
+            raise EvaluationError(
+                f"distribute: {NOT_FINITE} at {_describe(('q', 'tau'), [qv, tv])}, squeeze = {s:.3g}"
+            )
+        return out
 
 
 # The functions whose value at q needs the closed chain to exist there.
 _CLOSED_CHAIN = {"H", "C", "G", "Y", "inverse_dynamics", "forward_dynamics"}
+
+
+def _positive_definite(H: Array) -> bool:
+    if not np.all(np.isfinite(H)):
+        return False
+    try:
+        np.linalg.cholesky(H)
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 def _describe(names: tuple[str, ...], values: list[Array]) -> str:

@@ -14,12 +14,17 @@ import numpy as np
 
 from ..contract import ARGS, FUNCTIONS, Arg, FunctionSpec
 from ..control import CONTROLLERS
-from ..errors import EvaluationError, InputError
+from ..errors import NO_CLOSURE, NOT_FINITE, NOT_POSITIVE_DEFINITE, EvaluationError, InputError
 from ..schema import SystemInfo
-from .c_library import build_library
+from .c_library import build_library, cache_root
 from .casadi import SavedFunctions, system_sizes
 
-ERR_SINGULAR = -100
+# The C API's codes besides -k (argument k invalid), <PREFIX>_ERR_* in every generated header.
+ERR_SINGULAR = -100  # forward dynamics: H(q) is not positive definite for pi
+ERR_NOT_FINITE = -101  # the inputs are finite, a result is not
+ERR_NO_CLOSURE = -102  # q is outside the closed chain's workspace
+C_ERRORS = {ERR_SINGULAR: NOT_POSITIVE_DEFINITE, ERR_NOT_FINITE: NOT_FINITE, ERR_NO_CLOSURE: NO_CLOSURE}
+__all__ = ["C_ERRORS", "CBackend", "c_functions", "cache_root"]
 
 
 def c_functions(info: SystemInfo) -> dict[str, tuple[FunctionSpec, dict[str, Arg]]]:
@@ -86,8 +91,8 @@ class _Entry:
 
     def error(self, code: int) -> ValueError:
         name = self.spec.name
-        if code == ERR_SINGULAR:
-            return EvaluationError(f"{name}: H(q) is singular for these parameters (C error {code})")
+        if code in C_ERRORS:
+            return EvaluationError(f"{name}: {C_ERRORS[code]} (C error {code})", C_ERRORS[code])
         k = -code
         if 1 <= k <= len(self.args):
             return InputError(

@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 
 from ..control import CASADI
-from .log import Array
+from .log import Array, Stop
 from .setup import RunSetup, friction_torque
 
 CHUNK = 2000  # steps per CasADi call: the granularity of the progress bar and of divergence checks
@@ -86,10 +86,11 @@ def step_function(s: RunSetup, dt: float, sampled: bool) -> ca.Function:
 def run_casadi(
     s: RunSetup, dt: float, steps: int, R: Array, d: Array, hold: int, x0: Array,
     first_bad: Found, progress: Callable[[float], None] | None,
-) -> tuple[Array, Array, Array, list[Array], tuple[int, str] | None]:  # fmt: skip
+) -> tuple[Array, Array, Array, list[Array], Stop | None]:  # fmt: skip
     """Run ``steps`` steps from x0; ``R`` is the reference (q_d, q_d', q_d'') on the half-step grid,
     (2 steps + 1, 3n), ``d`` the disturbance there. Returns (states, tau, V, signals, stop), where
-    stop = (index of the first bad state, reason) or None."""
+    stop (None for a complete run) says where the run ended and why: the first bad state, or an
+    unexpected error, with every step before it."""
     n = s.model.n
     nc = len(s.ctrl.initial_state())
     sampled = hold > 1
@@ -105,32 +106,38 @@ def run_casadi(
     nsig = len(s.ctrl.signals)
     states, taus, Vs = [x0[None, :]], [], []
     sigs: list[list[Array]] = [[] for _ in range(nsig)]
-    bad = None
-    for start in range(0, steps, chunk):
-        stop = min(start + chunk, steps)
-        pad = chunk - (stop - start)
-        cols = [np.pad(a[start:stop], ((0, pad), (0, 0)), mode="edge").T for a in (refs, dists)]
-        fl = np.pad(flags[start:stop], (0, pad), mode="edge")[None, :]
-        out = [np.asarray(o.full()) for o in fold(z, cols[0], cols[1], fl)]
-        keep = stop - start
-        Z = out[0][:, :keep].T
-        states.append(Z[:, :nx])
-        taus.append(out[1][:, :keep].T)
-        Vs.append(out[2][0, :keep])
-        for i in range(nsig):
-            sigs[i].append(out[3 + i][:, :keep].T)
-        found = first_bad(Z[:, :nx], R[2 * (start + 1) : 2 * stop + 1 : 2, :n])
-        if found is not None:
-            bad = (start + 1 + found[0], found[1])  # index of the first bad state on the step grid
-            break
-        z = Z[-1]
-        if progress is not None:
-            progress(stop / steps)
+    bad: Stop | None = None
+    done = 0  # steps computed and checked
+    try:
+        for start in range(0, steps, chunk):
+            stop = min(start + chunk, steps)
+            pad = chunk - (stop - start)
+            cols = [np.pad(a[start:stop], ((0, pad), (0, 0)), mode="edge").T for a in (refs, dists)]
+            fl = np.pad(flags[start:stop], (0, pad), mode="edge")[None, :]
+            out = [np.asarray(o.full()) for o in fold(z, cols[0], cols[1], fl)]
+            keep = stop - start
+            Z = out[0][:, :keep].T
+            states.append(Z[:, :nx])
+            taus.append(out[1][:, :keep].T)
+            Vs.append(out[2][0, :keep])
+            for i in range(nsig):
+                sigs[i].append(out[3 + i][:, :keep].T)
+            found = first_bad(Z[:, :nx], R[2 * (start + 1) : 2 * stop + 1 : 2, :n])
+            if found is not None:
+                bad = Stop(start + 1 + found[0], found[1])  # index of the first bad state on the step grid
+                break
+            done = stop
+            z = Z[-1]
+            if progress is not None:
+                progress(stop / steps)
+    except Exception as exc:  # noqa: BLE001 - the steps so far go back with the error
+        bad = Stop(done, f"{type(exc).__name__}: {exc}", exc)
     X = np.vstack(states)
-    tau, V = np.vstack(taus), np.concatenate(Vs)
-    signals = [np.vstack(parts) for parts in sigs]
+    tau = np.vstack(taus) if taus else np.zeros((0, n))
+    V = np.concatenate(Vs) if Vs else np.zeros(0)
+    signals = [np.vstack(parts) if parts else np.zeros((0, w)) for parts, w in zip(sigs, signal_sizes(s))]
     if bad is not None:
-        k = bad[0]
+        k = bad.index
         return X[:k], tau[:k], V[:k], [sg[:k] for sg in signals], bad
     # The outputs at the final time come from one more evaluation of the step at t_N.
     last = np.concatenate([R[-1]] * 3)

@@ -84,8 +84,28 @@ class SimulationLog:
         return path
 
 
+@dataclass(frozen=True)
+class Stop:
+    """Why and where an engine ended a run early: ``index`` is the number of steps kept (the state
+    at that index was not), ``error`` the exception when the cause was an unexpected error rather
+    than the run leaving its bounds."""
+
+    index: int
+    reason: str
+    error: Exception | None = None
+
+
 class SimulationDiverged(RuntimeError):
     """The run stopped early; ``log`` holds every step up to the last good one, ``t`` the time."""
+
+    def __init__(self, message: str, t: float, log: SimulationLog):
+        super().__init__(message)
+        self.t = t
+        self.log = log
+
+
+class SimulationFailed(RuntimeError):
+    """An unexpected error ended the run (its ``__cause__``); ``log`` holds the steps before it."""
 
     def __init__(self, message: str, t: float, log: SimulationLog):
         super().__init__(message)

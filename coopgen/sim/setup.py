@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
-import numpy as np
 from numpy.typing import ArrayLike
 
+from ..arrays import as_scalar, show
 from ..control import Controller, resolve_parameters
 from ..errors import InputError
 from .log import Array
@@ -76,14 +76,17 @@ def _symbolic(f: Any) -> ca.Function:
 def setup_run(
     model: Model, ctrl: Controller, plant: str | ArrayLike, dist: Disturbances, regressor: Any
 ) -> RunSetup:
+    if not isinstance(dist, Disturbances):
+        raise InputError(f"disturbances: expected a coopgen.sim.Disturbances, got {show(dist)}")
     plant_pi = resolve_parameters(model, plant, "plant")
-    payload = float(dist.payload_mass)
-    if not np.isfinite(payload) or payload < 0:
+    payload = as_scalar(dist.payload_mass, "payload_mass")
+    if payload < 0:
         raise InputError(f"payload_mass: expected a finite mass >= 0 kg, got {dist.payload_mass!r}")
     if payload:
         plant_pi[payload_index(model)] += payload
-    friction, speed = float(dist.friction_percent), float(dist.friction_speed)
-    if not (np.isfinite(friction) and 0 <= friction <= 100 and np.isfinite(speed) and speed > 0):
+    friction = as_scalar(dist.friction_percent, "friction_percent")
+    speed = as_scalar(dist.friction_speed, "friction_speed")
+    if not (0 <= friction <= 100 and speed > 0):
         raise InputError(
             f"friction_percent, friction_speed: expected 0..100 % and a speed > 0, "
             f"got {dist.friction_percent!r}, {dist.friction_speed!r}"

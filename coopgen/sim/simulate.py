@@ -19,43 +19,49 @@ the last good step.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..arrays import as_vector
+from .. import cooperative
+from ..arrays import as_scalar, as_vector, show
 from ..control import Controller
 from ..errors import InputError
+from ..model import Model
 from ..tasks.paths import QuinticTimeLaw, ToolPath
-from ..tasks.reference import JointReference, joint_reference
+from ..tasks.reference import JointReference, check_workspace, joint_reference
 from .casadi_engine import run_casadi
-from .log import Array, SimulationDiverged, SimulationLog
+from .log import Array, SimulationDiverged, SimulationFailed, SimulationLog, Stop
 from .python_engine import run_python
 from .setup import Disturbances, RunSetup, setup_run
 
-if TYPE_CHECKING:
-    from ..model import Model
-
 ERROR_BOUND = 0.5  # rad: the paper's errors are fractions of a degree; half a radian is a failure
 ENGINES = {"casadi": run_casadi, "python": run_python}
+MAX_STEPS = 1_000_000  # the log keeps every step: a million of them is about half a gigabyte
 
 
 def reference_times(duration: float, dt: float) -> tuple[int, Array]:
     """(number of steps N, the RK4 grid t_j = j dt / 2, j = 0..2N)."""
-    if not (np.isfinite(dt) and np.isfinite(duration) and dt > 0 and duration > 0):
+    dt_s, duration_s = as_scalar(dt, "dt"), as_scalar(duration, "duration")
+    if not (dt_s > 0 and duration_s > 0):
         raise InputError(f"dt, duration: expected positive finite seconds, got {dt!r}, {duration!r}")
-    steps = int(round(duration / dt))
-    if abs(steps * dt - duration) > 1e-9 * duration or steps < 1:
+    steps = int(round(duration_s / dt_s))
+    if steps > MAX_STEPS:
+        raise InputError(
+            f"duration / dt: {duration!r} s / {dt!r} s is {steps} steps, more than {MAX_STEPS} in one run "
+            "(the log keeps every step): take a larger dt or a shorter duration"
+        )
+    if abs(steps * dt_s - duration_s) > 1e-9 * duration_s or steps < 1:
         raise InputError(f"duration: {duration!r} s is not a whole number of steps dt = {dt!r} s")
-    return steps, np.arange(2 * steps + 1) * (dt / 2)
+    return steps, np.arange(2 * steps + 1) * (dt_s / 2)
 
 
 def _hold(control_rate: float | None, dt: float) -> int:
     if control_rate is None:
         return 1
-    rate = float(control_rate)
-    if not (np.isfinite(rate) and rate > 0):
+    rate = as_scalar(control_rate, "control_rate")
+    if not rate > 0:
         raise InputError(f"control_rate: expected a positive rate in Hz, got {control_rate!r}")
     period = 1.0 / rate
     hold = int(round(period / dt))
@@ -64,20 +70,29 @@ def _hold(control_rate: float | None, dt: float) -> int:
     return hold
 
 
-def _first_bad(n: int, bound: float) -> Callable[[Array, Array], tuple[int, str] | None]:
-    """Index and reason of the first row of states that is non-finite or out of the error bound."""
+def _first_bad(model: Model, bound: float) -> Callable[[Array, Array], tuple[int, str] | None]:
+    """Index and reason of the first row of states that is non-finite, out of the error bound, or
+    (for a closed chain whose followers are solved numerically) where a following arm lost its
+    contact."""
+    n = model.n
+    closed = cooperative.has_closure_check(model)
 
     def find(X: Array, q_des: Array) -> tuple[int, str] | None:
         finite = np.all(np.isfinite(X), axis=1)
         with np.errstate(invalid="ignore"):
             err = np.abs(q_des - X[:, :n])
             over = np.any(err > bound, axis=1)
-        bad = ~finite | over
+            residual = cooperative.closure_residuals(model, X[:, :n]) if closed else np.zeros(len(X))
+            lost = ~(residual <= cooperative.RESIDUAL_TOL)
+        bad = ~finite | over | lost
         if not np.any(bad):
             return None
         k = int(np.argmax(bad))
         if not finite[k]:
             return k, "the state became non-finite"
+        if lost[k]:
+            q = np.round(X[k, :n], 4).tolist()
+            return k, f"the closed chain lost a contact at q = {q} rad (contact residual {residual[k]:.3g} m)"
         j = int(np.argmax(err[k]))
         return k, f"|e_{j + 1}| = {err[k, j]:.3g} rad exceeds the error bound {bound:g} rad"
 
@@ -88,7 +103,14 @@ def _reference(model: Model, path: ToolPath | JointReference, grid: Array, law: 
     if isinstance(path, JointReference):
         if len(path.t) != len(grid) or not np.allclose(path.t, grid, rtol=0, atol=1e-12):
             raise InputError("path: the JointReference is not on this run's grid (see reference_times)")
+        check_workspace(model, path, "reference")
         return path, "reference"
+    if not callable(getattr(path, "evaluate", None)) or not isinstance(getattr(path, "name", None), str):
+        raise InputError(
+            f"path: expected a ToolPath (LinePath, SemicirclePath, ...) or a JointReference, got {show(path)}"
+        )
+    if law is not None and not isinstance(law, QuinticTimeLaw):
+        raise InputError(f"law: expected a QuinticTimeLaw, got {show(law)}")
     return joint_reference(model, path, grid, law), path.name
 
 
@@ -116,38 +138,63 @@ def simulate(
     CasADi Function (q, qd, v, a) -> n x p; by default the model's own. ``q0``, ``qd0``: initial
     state (default: on the reference, at rest). Raises :class:`SimulationDiverged` (with the log
     so far) when the state becomes non-finite or some |e_i| exceeds ``error_bound`` rad."""
-    if engine not in ENGINES:
-        raise InputError(f"engine {engine!r}: expected one of {', '.join(ENGINES)}")
-    if not error_bound > 0:  # inf is allowed: no bound
-        raise InputError(f"error_bound: expected a positive angle in rad (or inf), got {error_bound!r}")
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise InputError(f"engine {show(engine)}: expected one of {', '.join(ENGINES)}")
+    if not isinstance(model, Model):
+        raise InputError(f"model: expected a coopgen Model (coopgen.load_model), got {show(model)}")
+    bound = _error_bound(error_bound)
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress: expected a callable of the fraction done, got {show(progress)}")
     n = model.n
-    dist = disturbances or Disturbances()
+    dist = Disturbances() if disturbances is None else disturbances
     s = setup_run(model, controller, plant, dist, regressor)
     steps, grid = reference_times(duration, dt)
-    hold = _hold(control_rate, dt)
+    step = float(dt)  # checked by reference_times
+    hold = _hold(control_rate, step)
     ref, path_name = _reference(model, path, grid, law)
-    d = np.zeros((len(grid), n))
-    if dist.torque is not None:
-        d = np.asarray(dist.torque(grid), dtype=float).reshape(len(grid), n)
-        if not np.all(np.isfinite(d)):
-            raise InputError("disturbances.torque: the disturbance torque is not finite on the run's grid")
+    d = np.zeros((len(grid), n)) if dist.torque is None else _torque(dist.torque, grid, n)
+    start = ref.q[0] if q0 is None else as_vector(q0, n, "q0")
+    if q0 is not None and cooperative.has_closure_check(model):
+        cooperative.check_closure(model, start, "simulate", "q0")
     x0 = np.concatenate(
-        [
-            ref.q[0] if q0 is None else as_vector(q0, n, "q0"),
-            np.zeros(n) if qd0 is None else as_vector(qd0, n, "qd0"),
-            s.ctrl.initial_state(),
-        ]
+        [start, np.zeros(n) if qd0 is None else as_vector(qd0, n, "qd0"), s.ctrl.initial_state()]
     )
     R = np.hstack([ref.q, ref.qd, ref.qdd])
     X, tau, V, signals, bad = ENGINES[engine](
-        s, dt, steps, R, d, hold, x0, _first_bad(n, error_bound), progress
+        s, step, steps, R, d, hold, x0, _first_bad(model, bound), progress
     )
-    return _log(s, path_name, dt, grid[::2], ref, X, tau, V, signals, bad)
+    return _log(s, path_name, step, grid[::2], ref, X, tau, V, signals, bad)
+
+
+def _error_bound(value: Any) -> float:
+    """The error bound in rad: a positive number, or inf for none."""
+    if isinstance(value, float | int) and not isinstance(value, bool) and value == np.inf:
+        return np.inf
+    bound = as_scalar(value, "error_bound")
+    if not bound > 0:
+        raise InputError(f"error_bound: expected a positive angle in rad (or inf), got {value!r}")
+    return bound
+
+
+def _torque(torque: Callable[[Array], Array], grid: Array, n: int) -> Array:
+    """The disturbance torque on the run's grid, (len(grid), n), checked."""
+    if not callable(torque):
+        raise InputError(f"disturbances.torque: expected a function of the times, got {show(torque)}")
+    values = torque(grid)
+    d = np.asarray(values)
+    if d.dtype.kind not in "iuf" or d.size != len(grid) * n:
+        raise InputError(
+            f"disturbances.torque: expected {len(grid)} x {n} numbers (times x joints), got {show(values)}"
+        )
+    d = d.astype(float).reshape(len(grid), n)
+    if not np.all(np.isfinite(d)):
+        raise InputError("disturbances.torque: the disturbance torque is not finite on the run's grid")
+    return d
 
 
 def _log(
     s: RunSetup, path_name: str, dt: float, t: Array, ref: JointReference, X: Array, tau: Array,
-    V: Array, signals: list[Array], bad: tuple[int, str] | None,
+    V: Array, signals: list[Array], bad: Stop | None,
 ) -> SimulationLog:  # fmt: skip
     model, ctrl, n = s.model, s.ctrl, s.model.n
     k = len(X)
@@ -171,8 +218,11 @@ def _log(
     )
     log.tau_arms = _distribute(model, log)
     if bad is not None:
-        stop_t = bad[0] * dt
-        log.message = f"{model.name}/{ctrl.name}: simulation stopped at t = {stop_t:.4f} s: {bad[1]}"
+        stop_t = bad.index * dt
+        if bad.error is not None:
+            log.message = f"{model.name}/{ctrl.name}: simulation failed at t = {stop_t:.4f} s: {bad.reason}"
+            raise SimulationFailed(log.message, stop_t, log) from bad.error
+        log.message = f"{model.name}/{ctrl.name}: simulation stopped at t = {stop_t:.4f} s: {bad.reason}"
         raise SimulationDiverged(log.message, stop_t, log)
     return log
 

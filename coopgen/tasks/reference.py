@@ -1,8 +1,10 @@
 """Joint references from task-space paths: q_d by inverse kinematics (solved once at the start on
 the model's preferred branch, then continued by Newton steps warm-started from the previous sample),
 q_d' = J^-1 p', q_d'' = J^-1 (p'' - J' q_d'). Before any simulation runs, every sample is checked: a
-tool point out of reach ("leaves the workspace") or a Jacobian with |det J| below a threshold
-("passes a singularity") is a :class:`TrajectoryError` naming the time and the point.
+tool point out of reach ("leaves the workspace"), a Jacobian with |det J| below a threshold
+("passes a singularity") or, for a closed chain, a configuration where a following arm cannot keep
+its contact ("leaves the closed chain's workspace") is a :class:`TrajectoryError` naming the time
+and the point.
 
 The reference is computed on a given time grid (the simulator passes its RK4 grid including the
 half steps), in one CasADi call for the whole grid, so that a 3 s run at dt = 1e-4 costs well
@@ -19,6 +21,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import cooperative
+from ..errors import InputError
 from .paths import QuinticTimeLaw, ToolPath
 
 if TYPE_CHECKING:
@@ -40,7 +44,7 @@ _NEWTON_STEPS = 5  # per sample: 2 reach rounding level on a smooth stretch, 5 f
 _FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Model -> {name: ca.Function}
 
 
-class TrajectoryError(ValueError):
+class TrajectoryError(InputError):
     """A path that cannot be followed: ``t`` (s) and ``point`` (m) say where it fails."""
 
     def __init__(self, message: str, t: float, point: Array):
@@ -116,13 +120,13 @@ def joint_reference(
     the increasing ``times``. Raises :class:`TrajectoryError` at the first sample that is out of
     reach or where |det J| < ``singular_tol``."""
     if model.n != 3:
-        raise ValueError(
+        raise InputError(
             f"model {model.name!r}: task-space paths need 3 joints for a 3-D tool point, not {model.n}"
         )
     law = law or QuinticTimeLaw()
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or len(t) == 0 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
-        raise ValueError(
+        raise InputError(
             f"times: expected a non-empty increasing array of finite seconds, got shape {t.shape}"
         )
     s, ds, dds = law.evaluate(t)
@@ -151,7 +155,28 @@ def joint_reference(
     bad_det = ~np.isfinite(det) | (np.abs(det) < singular_tol)
     if np.any(bad_reach | bad_det):
         _reject(model, path, t, p, det, bad_reach, bad_det, singular_tol)
-    return JointReference(t=t, p=p, dp=dp, ddp=ddp, q=q, qd=qd, qdd=qdd, det_j=det)
+    ref = JointReference(t=t, p=p, dp=dp, ddp=ddp, q=q, qd=qd, qdd=qdd, det_j=det)
+    check_workspace(model, ref, repr(path.name))
+    return ref
+
+
+def check_workspace(model: Model, ref: JointReference, name: str) -> None:
+    """For a closed chain whose following arms are solved numerically: raise
+    :class:`TrajectoryError` at the first sample of ``ref`` where one of them cannot keep its
+    contact, so that no run starts on a path the system cannot follow."""
+    if not cooperative.has_closure_check(model):
+        return
+    residual = cooperative.closure_residuals(model, ref.q)
+    lost = ~(residual <= cooperative.RESIDUAL_TOL)
+    if np.any(lost):
+        k = int(np.argmax(lost))
+        raise TrajectoryError(
+            f"path {name} leaves the closed chain's workspace at t = {ref.t[k]:.4f} s, p = {_fmt(ref.p[k])}: "
+            f"a following arm cannot keep its contact at q = {np.round(ref.q[k], 4).tolist()} rad "
+            f"(contact residual {residual[k]:.3g} m)",
+            float(ref.t[k]),
+            ref.p[k],
+        )
 
 
 def _fmt(p: Array) -> str:
