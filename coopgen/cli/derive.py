@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
+from .arguments import output_folder
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -20,7 +21,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "derive", help="derive your own robot: TOML or URDF in, a loadable system out", description=__doc__
     )
     p.add_argument("files", nargs="+", type=Path, help="description files (.toml)")
-    p.add_argument("--out", type=Path, required=True, help="the folder to write DIR/<name>/ into")
+    p.add_argument("--out", type=output_folder, required=True, help="the folder to write DIR/<name>/ into")
     p.add_argument("--fresh", action="store_true", help="derive even what is up to date in --out")
     p.set_defaults(run=run)
 
@@ -43,8 +44,6 @@ def run(args: argparse.Namespace) -> int:
         if not f.is_file():
             raise InputError(f"{f}: no such description file")
     out: Path = args.out
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out}: exists and is not a folder")
     t0 = time.perf_counter()
     times = StageTimes(on_start=lambda name: print(f"  {name} ...", file=sys.stderr, flush=True))
     with recording(times):

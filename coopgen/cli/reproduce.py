@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from ..paper.reproduce import reproduce
+from .arguments import output_folder, positive
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -17,9 +17,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Run (line, semicircle) x (adaptive, robust, computed torque) and write the figures, "
         "results.json and results.md.",
     )
-    p.add_argument("--out", type=Path, default=Path("results"), help="folder (default: %(default)s)")
+    p.add_argument("--out", type=output_folder, default="results", help="folder (default: %(default)s)")
     p.add_argument("--system", default="paper", help="generated system (default: %(default)s)")
-    p.add_argument("--dt", type=float, default=1e-4, help="RK4 step, s (default: %(default)s)")
+    p.add_argument("--dt", type=positive, default=1e-4, help="RK4 step, s (default: %(default)s)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures (no matplotlib needed)")
     p.add_argument(
         "--logs", action="store_true", help="also write each run's log (log_<path>_<controller>.npz)"

@@ -11,6 +11,8 @@ same path, so that it differs from the adaptive run only in not adapting.
 
 from __future__ import annotations
 
+import itertools
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -18,6 +20,7 @@ from numpy.typing import ArrayLike
 
 from ..control import AdaptiveController, ComputedTorqueController, Controller, RobustController
 from ..errors import InputError
+from ..ik import SEED_GRID
 from ..tasks.paths import LinePath, SemicirclePath, ToolPath
 
 if TYPE_CHECKING:
@@ -54,6 +57,74 @@ FIGURES = {
 }
 
 
+# --- the task a system runs when none is given -------------------------------------------------
+# Tool points are of the tool of the first arm, in that arm's base frame (the frame of
+# Model.tool_position and of --waypoints), metres.
+DEFAULT_TASKS: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
+    "paper": (PAPER_P1, PAPER_P2),
+    "paper-arm": (PAPER_P1, PAPER_P2),
+    # 0.1 m either side of the nominal grasp (0.5, 0, 0.6): arm B keeps its contact all along
+    "facing": ((0.50, -0.10, 0.55), (0.50, 0.10, 0.65)),
+}
+FALLBACK_HALF_LENGTH = 0.05  # m: other 3-joint chains move this far either side of a home pose
+JOINT_HALF_MOVE = 0.2  # rad (or m): chains of other sizes move their joints this far, in joint space
+ESTIMATE_FACTOR = 1.5  # a system without the paper's tables: the controllers' prior is 1.5 x nominal
+PAPER_SETS = ("table2", "table3", "table4")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What ``coopgen simulate`` runs on a system unless told otherwise.
+
+    ``start``, ``end``: the task's end points; tool points (m, in the first arm's base frame) when
+    ``space`` is ``"tool"``, joint positions when it is ``"joint"`` (a chain that is not 3 joints
+    has no 3-D tool path). ``plant``: the true parameters; ``estimate``: the controllers' prior
+    (pi_hat(0), pi0); ``box``: the adaptive law's projection box; ``rho``: the robust law's bound.
+    Each is a parameter set name or numbers."""
+
+    start: tuple[float, ...]
+    end: tuple[float, ...]
+    space: str
+    plant: str | tuple[float, ...]
+    estimate: str | tuple[float, ...]
+    box: tuple[str | tuple[float, ...], str | tuple[float, ...]]
+    rho: str | tuple[float, ...]
+
+
+def default_scenario(model: Model) -> Scenario:
+    """The scenario of ``model``: the paper's for its systems, a short motion near a pose inside
+    the workspace for the others (see :data:`DEFAULT_TASKS`). Scenario files can replace this."""
+    if all(name in model.param_sets for name in PAPER_SETS):
+        plant, estimate, box, rho = "table2", "table3", ("table2", "table3"), "table4"
+    else:
+        nominal = model.param_sets["nominal"]
+        prior = ESTIMATE_FACTOR * nominal
+        plant, estimate = "nominal", tuple(prior.tolist())
+        box = (tuple(np.minimum(nominal, prior).tolist()), tuple(np.maximum(nominal, prior).tolist()))
+        rho = tuple((1.2 * np.abs(prior - nominal)).tolist())  # covers the prior's error
+    if model.n != 3:
+        home = model.q_nominal
+        start, end, space = home - JOINT_HALF_MOVE, home + JOINT_HALF_MOVE, "joint"
+    elif model.name in DEFAULT_TASKS:
+        start, end = (np.asarray(p, dtype=float) for p in DEFAULT_TASKS[model.name])
+        space = "tool"
+    else:
+        centre = model.tool_position(_home(model)).ravel()
+        offset = FALLBACK_HALF_LENGTH * np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
+        start, end, space = centre - offset, centre + offset, "tool"
+    return Scenario(tuple(start.tolist()), tuple(end.tolist()), space, plant, estimate, box, rho)
+
+
+def _home(model: Model) -> np.ndarray:
+    """A pose of a 3-joint chain inside its workspace and away from singularities: a closed
+    chain's nominal pose, else the pose of the IK's seed grid with the largest |det J|."""
+    if model.is_cooperative:
+        return model.q_nominal
+    poses = [np.array(q, dtype=float) for q in itertools.product(SEED_GRID, repeat=3)]
+    dets = [abs(np.linalg.det(model.tool_jacobian(q))) for q in poses]
+    return poses[int(np.argmax(dets))]
+
+
 def paper_path(name: str, p1: ArrayLike = PAPER_P1, p2: ArrayLike = PAPER_P2) -> ToolPath:
     """The paper's two tasks between position 1 and position 2: ``"line"`` or ``"semicircle"``."""
     if name == "line":
@@ -71,24 +142,31 @@ def gains(kind: str, path: str) -> dict[str, list[float]]:
 
 
 def paper_controller(
-    model: Model, kind: str, path: str, projection: bool = True, norm_bound: bool = False
+    model: Model,
+    kind: str,
+    path: str,
+    projection: bool = True,
+    norm_bound: bool = False,
+    scenario: Scenario | None = None,
 ) -> Controller:
-    """The paper's controller ``kind`` for ``path``, sized to the model's parameters (the first
-    entries of K_pi for a model with fewer than twelve)."""
+    """The paper's controller ``kind`` for ``path``, sized to the model (the first entries of K_pi
+    for a model with fewer than twelve parameters, the entries repeated for more; the gains of
+    joints 1..3 repeated for other chains), with the parameters of ``scenario`` (by default the
+    paper's tables)."""
     if kind not in CONTROLLERS:
         raise InputError(f"controller {kind!r}: expected one of {', '.join(CONTROLLERS)}")
+    sc = scenario or Scenario((), (), "tool", "table2", "table3", ("table2", "table3"), "table4")
     g = gains(kind, path)
+    lam, kd = (np.resize(g[k], model.n).tolist() for k in ("lam", "kd"))
     if kind == "adaptive":
         return AdaptiveController(
-            lam=g["lam"],
-            kd=g["kd"],
-            kpi=KPI[: model.n_params],
-            pi_hat0="table3",
-            pi_lo="table2" if projection else None,
-            pi_hi="table3" if projection else None,
+            lam=lam,
+            kd=kd,
+            kpi=np.resize(KPI, model.n_params).tolist(),
+            pi_hat0=sc.estimate,
+            pi_lo=sc.box[0] if projection else None,
+            pi_hi=sc.box[1] if projection else None,
         )
     if kind == "robust":
-        return RobustController(
-            lam=g["lam"], kd=g["kd"], pi0="table3", rho="table4", eps=EPS, norm_bound=norm_bound
-        )
-    return ComputedTorqueController(lam=g["lam"], kd=g["kd"], pi0="table3")
+        return RobustController(lam=lam, kd=kd, pi0=sc.estimate, rho=sc.rho, eps=EPS, norm_bound=norm_bound)
+    return ComputedTorqueController(lam=lam, kd=kd, pi0=sc.estimate)

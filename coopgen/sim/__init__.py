@@ -3,7 +3,7 @@ and the disturbances of Section VII."""
 
 from __future__ import annotations
 
-from .log import SimulationDiverged, SimulationLog
+from .log import SimulationDiverged, SimulationFailed, SimulationLog
 from .progress import ProgressBar
 from .setup import Disturbances
 from .simulate import ERROR_BOUND, reference_times, simulate
@@ -13,6 +13,7 @@ __all__ = [
     "Disturbances",
     "ProgressBar",
     "SimulationDiverged",
+    "SimulationFailed",
     "SimulationLog",
     "reference_times",
     "simulate",

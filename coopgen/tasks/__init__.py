@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from .paths import LinePath, QuinticTimeLaw, SemicirclePath, ToolPath, WaypointPath
-from .reference import JointReference, TrajectoryError, joint_reference
+from .reference import JointReference, TrajectoryError, joint_line_reference, joint_reference
 
 __all__ = [
     "JointReference",
@@ -13,5 +13,6 @@ __all__ = [
     "ToolPath",
     "TrajectoryError",
     "WaypointPath",
+    "joint_line_reference",
     "joint_reference",
 ]

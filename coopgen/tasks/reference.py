@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import cooperative
+from ..arrays import as_vector
 from ..errors import InputError
 from .paths import QuinticTimeLaw, ToolPath
 
@@ -65,7 +66,7 @@ class JointReference:
     q: Array  # (m, n) rad
     qd: Array  # (m, n) rad/s
     qdd: Array  # (m, n) rad/s^2
-    det_j: Array  # (m,) det of the tool Jacobian at q
+    det_j: Array  # (m,) det of the tool Jacobian at q (NaN where J is not square: n != 3)
 
 
 def _start(model: Model, p: Array) -> Array:
@@ -157,6 +158,34 @@ def joint_reference(
         _reject(model, path, t, p, det, bad_reach, bad_det, singular_tol)
     ref = JointReference(t=t, p=p, dp=dp, ddp=ddp, q=q, qd=qd, qdd=qdd, det_j=det)
     check_workspace(model, ref, repr(path.name))
+    return ref
+
+
+def joint_line_reference(
+    model: Model, q_start: ArrayLike, q_end: ArrayLike, times: ArrayLike, law: QuinticTimeLaw | None = None
+) -> JointReference:
+    """The straight joint-space move from ``q_start`` to ``q_end`` under ``law`` at ``times`` (the
+    task of a chain with no 3-D tool path), with the tool point it makes; checked like a path."""
+    law = law or QuinticTimeLaw()
+    qa, qb = as_vector(q_start, model.n, "q_start"), as_vector(q_end, model.n, "q_end")
+    t = np.asarray(times, dtype=float)
+    if t.ndim != 1 or len(t) == 0 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise InputError(
+            f"times: expected a non-empty increasing array of finite seconds, got shape {t.shape}"
+        )
+    s, ds, dds = law.evaluate(t)
+    q = qa + s[:, None] * (qb - qa)
+    qd, qdd = ds[:, None] * (qb - qa), dds[:, None] * (qb - qa)
+    m = len(t)
+    fk, jac = (model.backend.casadi_function(f).map(m) for f in ("tool_position", "tool_jacobian"))
+    jdot = model.backend.casadi_function("tool_jdot_qd").map(m)
+    p = np.asarray(fk(q.T).full()).T
+    J = np.asarray(jac(q.T).full()).reshape(3, m, model.n).transpose(1, 0, 2)
+    dp = np.einsum("kij,kj->ki", J, qd)
+    ddp = np.einsum("kij,kj->ki", J, qdd) + np.asarray(jdot(q.T, qd.T).full()).T
+    det = np.linalg.det(J) if model.n == 3 else np.full(m, np.nan)
+    ref = JointReference(t=t, p=p, dp=dp, ddp=ddp, q=q, qd=qd, qdd=qdd, det_j=det)
+    check_workspace(model, ref, "joint-space line")
     return ref
 
 
