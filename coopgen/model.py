@@ -39,9 +39,16 @@ def load_model(name_or_path: str | os.PathLike[str], backend: str = "casadi") ->
     """Load a generated system by name (``"paper-arm"``) or by the path of its folder.
     ``backend`` is ``"casadi"`` (saved Functions) or ``"c"`` (the generated C, compiled once into a
     cache)."""
-    if backend not in BACKENDS:
+    if not isinstance(backend, str) or backend not in BACKENDS:
         raise InputError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
-    folder = find_system(name_or_path)
+    if not isinstance(name_or_path, str | os.PathLike):
+        raise InputError(
+            f"name_or_path: expected a system name or a folder, got {type(name_or_path).__name__}"
+        )
+    try:
+        folder = find_system(name_or_path)
+    except ValueError as exc:  # not found: the message names what was searched
+        raise InputError(str(exc)) from None
     info = read_system_info(folder / MODEL_FILE)
     if backend == "casadi":
         impl: Backend = CasadiBackend(folder, info)
@@ -201,7 +208,8 @@ class Model:
             if self.backend.has(name):
                 out = tuple(self.backend.call_all(name, *reference, *bound.step_inputs(state)))
             else:
-                out = bound.reference_step(self, *reference, state)
+                with np.errstate(over="ignore", invalid="ignore"):  # an overflow is checked below
+                    out = bound.reference_step(self, *reference, state)
         except EvaluationError as exc:
             raise EvaluationError(
                 f"{name}: {exc.reason} at {_describe(shown, [*reference, state])}", exc.reason

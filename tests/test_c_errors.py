@@ -141,7 +141,8 @@ def test_python_side_names_the_argument(api) -> None:
     q[1] = np.nan
     with pytest.raises(ValueError, match=r"H: argument 'q' is invalid"):
         api.model.backend.call("H", q, api.model.param_sets["nominal"])
-    with pytest.raises(ValueError, match=r"forward_dynamics: H\(q\) is not positive definite .*\(C error -100\)"):
+    singular = r"forward_dynamics: H\(q\) is not positive definite .*\(C error -100\)"
+    with pytest.raises(ValueError, match=singular):
         api.model.backend.call("forward_dynamics", np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(p))
     with pytest.raises(ValueError, match=r"H: argument 'q' has \d entries, expected"):
         api.model.backend.call("H", np.zeros(2 if n != 2 else 3), api.model.param_sets["nominal"])

@@ -158,9 +158,12 @@ def test_single_arm_per_arm_api_is_trivial() -> None:
         model.distribute(q, np.zeros(3), tau, squeeze=1.0)
 
 
+CLOSURE = "outside the closed chain.s workspace: a following arm cannot keep its contact"
+
+
 def test_facing_outside_the_closed_chain_workspace_is_an_error() -> None:
     model = coopgen.load_model("facing")
-    with pytest.raises(ValueError, match="outside the closed chain.s workspace: a following arm cannot keep its contact"):
+    with pytest.raises(ValueError, match=CLOSURE):
         model.arm_configurations([0.0, 1.5, 0.0])  # arm A stretched upward: arm B cannot reach
     # The reduced dynamics there would be numbers of an open chain: refused, not returned.
     far = [0.0, 1.5, 0.0]
@@ -172,7 +175,7 @@ def test_facing_outside_the_closed_chain_workspace_is_an_error() -> None:
         lambda: model.inverse_dynamics(far, np.zeros(3), np.zeros(3)),
         lambda: model.forward_dynamics(far, np.zeros(3), np.zeros(3)),
     ):
-        with pytest.raises(ValueError, match="outside the closed chain.s workspace: a following arm cannot keep its contact"):
+        with pytest.raises(ValueError, match=CLOSURE):
             call()
     with pytest.raises(ValueError, match="tau"):
         model.distribute([0.0, 0.6, -1.9], [0, 0, 0], [1.0, np.nan, 0.0])
