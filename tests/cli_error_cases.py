@@ -14,6 +14,8 @@ import contextlib
 import io
 import os
 import re
+import shutil
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -151,7 +153,20 @@ def _fail_at_first_progress(self: object, fraction: float) -> None:
 
 
 def run_case(case: Case, base: Path) -> tuple[int, str]:
-    """(exit status, stderr) of the case, with ``base`` written TMP and a traceback's path TRACEBACK."""
+    """(exit status, stderr) of the case, with ``base`` written TMP and a traceback's path TRACEBACK.
+    An unprivileged case runs in a folder of its own in the temporary folder, which ``nobody`` can
+    reach (``base`` may sit in a folder only its owner can enter)."""
+    if case.unprivileged and os.geteuid() == 0:
+        own = Path(tempfile.mkdtemp(prefix="coopgen-cli-"))
+        try:
+            make_folder(own)
+            return _run(case, own)
+        finally:
+            shutil.rmtree(own)
+    return _run(case, base)
+
+
+def _run(case: Case, base: Path) -> tuple[int, str]:
     argv = [a.replace("TMP", str(base)) for a in case.argv]
     err = io.StringIO()
     patch = (
@@ -165,6 +180,9 @@ def run_case(case: Case, base: Path) -> tuple[int, str]:
                 code = main(argv)
             except SystemExit as exc:  # argparse's errors end the parse
                 code = int(exc.code or 0)
+    trace = traceback_file(err.getvalue())
+    if trace is not None:  # the case checks the line; the file itself, test_cli_errors.py
+        trace.unlink(missing_ok=True)
     text = err.getvalue().replace(str(base), "TMP")
     return code, TRACEBACK.sub("TRACEBACK", text)
 
