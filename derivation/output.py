@@ -98,8 +98,12 @@ def install_folder(staged: Path, target: Path, fault: Fault = no_fault) -> None:
         return
     old = target.with_name(f".{target.name}.old-{os.getpid()}")
     target.rename(old)
-    fault(f"moved {target.name} aside")
-    staged.rename(target)
+    try:
+        fault(f"moved {target.name} aside")
+        staged.rename(target)
+    except BaseException:  # an exception, not a death: put the old version back now
+        old.rename(target)
+        raise
     shutil.rmtree(old)
 
 
@@ -121,5 +125,7 @@ def remove_folder(target: Path, fault: Fault = no_fault) -> None:
     """Remove a system folder that no longer belongs in the output (moved aside, then deleted)."""
     old = target.with_name(f".{target.name}.old-{os.getpid()}-removed")
     target.rename(old)
-    fault(f"removed {target.name}")
-    shutil.rmtree(old)
+    try:
+        fault(f"removed {target.name}")
+    finally:  # it is going either way; an exception must not leave it behind
+        shutil.rmtree(old)
