@@ -148,7 +148,7 @@ def unprivileged(active: bool) -> Iterator[None]:
         os.seteuid(0)
 
 
-def _fail_at_first_progress(self: object, fraction: float) -> None:
+def fail_at_first_progress(self: object, fraction: float) -> None:
     raise RuntimeError("injected fault")
 
 
@@ -170,7 +170,7 @@ def _run(case: Case, base: Path) -> tuple[int, str]:
     argv = [a.replace("TMP", str(base)) for a in case.argv]
     err = io.StringIO()
     patch = (
-        mock.patch("coopgen.sim.progress.ProgressBar.__call__", _fail_at_first_progress)
+        mock.patch("coopgen.sim.progress.ProgressBar.__call__", fail_at_first_progress)
         if case.inject
         else contextlib.nullcontext()
     )

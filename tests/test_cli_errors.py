@@ -70,13 +70,13 @@ def test_an_internal_error_keeps_the_log_and_writes_the_traceback(folder: Path) 
     from contextlib import redirect_stderr
     from unittest import mock
 
-    from cli_error_cases import _fail_at_first_progress
+    from cli_error_cases import fail_at_first_progress
 
     err = io.StringIO()
     argv = [a.replace("TMP", str(folder)) for a in case.argv]
     with (
         redirect_stderr(err),
-        mock.patch("coopgen.sim.progress.ProgressBar.__call__", _fail_at_first_progress),
+        mock.patch("coopgen.sim.progress.ProgressBar.__call__", fail_at_first_progress),
     ):
         assert main(argv) == 1
     line = err.getvalue()
