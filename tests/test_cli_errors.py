@@ -142,3 +142,33 @@ def _help(command: str) -> str:
     with redirect_stdout(out), pytest.raises(SystemExit):
         main([command, "--help"])
     return out.getvalue()
+
+
+@pytest.mark.parametrize(
+    "raised, code, line",
+    [
+        (
+            PermissionError(13, "Permission denied", "/data/run/log.npz"),
+            2,
+            "/data/run/log.npz: Permission denied",
+        ),
+        (OSError(28, "No space left on device", "/data/run"), 2, "/data/run: No space left on device"),
+        (KeyboardInterrupt(), 130, "interrupted"),
+        (ZeroDivisionError("float division by zero"), 1, "internal error: ZeroDivisionError: float division"),
+    ],
+)
+def test_the_top_level_handler_turns_each_kind_of_failure_into_one_line(
+    raised, code, line, monkeypatch, capsys
+):
+    def fail(args):
+        raise raised
+
+    monkeypatch.setattr("coopgen.cli.info.load_model", lambda *a: fail(a))
+    assert main(["info", "paper-arm"]) == code
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"coopgen info: {line}"), err
+    trace = traceback_file(err)
+    assert (trace is not None) == (code == 1)
+    if trace is not None:
+        assert "ZeroDivisionError: float division by zero" in trace.read_text()
+        trace.unlink()
