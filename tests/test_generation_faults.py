@@ -20,6 +20,8 @@ from pathlib import Path
 import pytest
 from conftest import MODELS, ROOT, generation_env
 from coopgen_derive import output
+from coopgen_derive.describe.arm import load_arm
+from coopgen_derive.describe.toml_export import description_to_toml
 from coopgen_derive.generate import generate
 
 import coopgen
@@ -65,6 +67,10 @@ def _files(folder: Path) -> dict[str, bytes]:
     }
 
 
+def _normalised(path: Path) -> str:
+    return description_to_toml(load_arm(path), annotate=False)
+
+
 def _sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -80,8 +86,11 @@ def _check_whole(out: Path, world: dict[str, Path], complete: dict[str, set[str]
         assert folder.is_dir(), f"{name} is missing from {sorted(p.name for p in out.iterdir())}"
         files = set(_files(folder))
         assert files == complete[name], f"{name}: files {sorted(files ^ complete[name])}"
+        # the folder keeps the normalised description it was generated from, old or new
         recorded = json.loads((folder / "model.json").read_text())["source_sha256"]
-        assert recorded in {_sha(world["old"] / f"{name}.toml"), _sha(world["new"] / f"{name}.toml")}
+        assert recorded == _sha(folder / "description.toml")
+        normalised = {_normalised(world[k] / f"{name}.toml") for k in ("old", "new")}
+        assert (folder / "description.toml").read_text() in normalised
         model = coopgen.load_model(folder)  # every saved Function loads
         assert model.name == name and model.H(model.q_nominal).shape == (model.n, model.n)
     index = json.loads((out / "index.json").read_text())
@@ -165,7 +174,7 @@ def test_a_crash_at_any_step_is_recovered_by_the_next_run(
         generate(out, _models(world), log=_quiet)
         assert _leftovers(out) == [], step
         _check_whole(out, world, complete)
-        assert json.loads((out / CHANGED / "model.json").read_text())["source_sha256"] == _sha(
+        assert (out / CHANGED / "description.toml").read_text() == _normalised(
             world["new"] / f"{CHANGED}.toml"
         )
         assert _files(out / "paper-arm") == _files(world["earlier"] / "paper-arm")

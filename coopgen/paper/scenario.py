@@ -121,7 +121,7 @@ def _home(model: Model) -> np.ndarray:
     if model.is_cooperative:
         return model.q_nominal
     poses = [np.array(q, dtype=float) for q in itertools.product(SEED_GRID, repeat=3)]
-    dets = [abs(np.linalg.det(model.tool_jacobian(q))) for q in poses]
+    dets = [abs(np.linalg.det(model.tool_point_jacobian(q))) for q in poses]
     return poses[int(np.argmax(dets))]
 
 
@@ -141,6 +141,23 @@ def gains(kind: str, path: str) -> dict[str, list[float]]:
     return g["adaptive" if kind == "computed_torque" else kind]
 
 
+UNTUNED_LAMBDA = 10.0  # 1/s: the error's time constant on the sliding surface, a system without gains
+UNTUNED_DAMPING = 20.0  # 1/s: K_D = this x diag H(home), so sigma decays at about this rate per joint
+UNTUNED_KPI = 10.0  # slow adaptation: a start for tuning, not a tuned value
+
+
+def _gains(model: Model, kind: str, path: str) -> tuple[list[float], list[float], list[float]]:
+    """Lambda, K_D and K_pi: the figure captions' for the paper's systems (K_pi's entries repeated
+    or cut to the parameter count); for other systems a start scaled to the arm's own inertia, so
+    that a wrist with a hundredth of the shoulder's inertia is not driven by the shoulder's gain."""
+    if all(name in model.param_sets for name in PAPER_SETS) and model.n == 3:
+        g = gains(kind, path)
+        return g["lam"], g["kd"], np.resize(KPI, model.n_params).tolist()
+    H = model.H(_home(model) if model.n == 3 else model.q_nominal)
+    kd = UNTUNED_DAMPING * np.diag(H)
+    return [UNTUNED_LAMBDA] * model.n, kd.tolist(), [UNTUNED_KPI] * model.n_params
+
+
 def paper_controller(
     model: Model,
     kind: str,
@@ -156,13 +173,12 @@ def paper_controller(
     if kind not in CONTROLLERS:
         raise InputError(f"controller {kind!r}: expected one of {', '.join(CONTROLLERS)}")
     sc = scenario or Scenario((), (), "tool", "table2", "table3", ("table2", "table3"), "table4")
-    g = gains(kind, path)
-    lam, kd = (np.resize(g[k], model.n).tolist() for k in ("lam", "kd"))
+    lam, kd, kpi = _gains(model, kind, path)
     if kind == "adaptive":
         return AdaptiveController(
             lam=lam,
             kd=kd,
-            kpi=np.resize(KPI, model.n_params).tolist(),
+            kpi=kpi,
             pi_hat0=sc.estimate,
             pi_lo=sc.box[0] if projection else None,
             pi_hi=sc.box[1] if projection else None,

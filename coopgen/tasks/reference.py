@@ -183,8 +183,8 @@ def joint_line_reference(
     q = qa + s[:, None] * (qb - qa)
     qd, qdd = ds[:, None] * (qb - qa), dds[:, None] * (qb - qa)
     m = len(t)
-    fk, jac = (model.backend.casadi_function(f).map(m) for f in ("tool_position", "tool_jacobian"))
-    jdot = model.backend.casadi_function("tool_jdot_qd").map(m)
+    fk, jac = (model.backend.casadi_function(f).map(m) for f in ("tool_position", "tool_point_jacobian"))
+    jdot = model.backend.casadi_function("tool_point_jdot_qd").map(m)
     p = np.asarray(fk(q.T).full()).T
     J = np.asarray(jac(q.T).full()).reshape(3, m, model.n).transpose(1, 0, 2)
     dp = np.einsum("kij,kj->ki", J, qd)
