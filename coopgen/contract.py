@@ -8,14 +8,26 @@ the documentation read these tables; no other signature table exists. A controll
 declared by the controller class itself (``coopgen.control``), from the same :data:`ARGS`.
 
 Shapes are those the runtime returns: a vector has shape ``(k,)``, a matrix ``(rows, cols)``; the C
-arrays hold the same entries, matrices row-major.
+arrays hold the same entries, matrices row-major. A whole-run simulator (one per controller, declared
+by the controller class from :data:`RUN_ARGS`) also has arrays whose length is counted from its int
+arguments (:data:`RUN_DIMS`), scalars passed by value, and a function pointer.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-Dim = int | str  # a number, or "n", "p", "m"
+Dim = int | str  # a number, or "n", "p", "m", or one of RUN_DIMS
+
+# Lengths of a whole run's arrays, counted from the simulator's int arguments: the reference and the
+# disturbance are sampled on the RK4 grid t_j = j dt / 2 (j = 0 .. 2 steps), the log at every
+# decimation-th step (k = 0, d, 2d, ... <= steps). Values: the C expression.
+RUN_DIMS = {"grid": "(2 * steps + 1)", "rows": "(steps / decimation + 1)"}
+
+
+def run_sizes(steps: int, decimation: int) -> dict[str, int]:
+    """The values of :data:`RUN_DIMS` for a run of ``steps`` steps logged every ``decimation``."""
+    return {"grid": 2 * steps + 1, "rows": steps // decimation + 1}
 
 
 @dataclass(frozen=True)
@@ -28,14 +40,27 @@ class Arg:
     doc: str
     flag: bool = False  # an int in C, a bool in Python
     nullable: bool = False  # may be NULL in C (None in Python): "not given"
+    integer: bool = False  # an int in C and in Python (a count); an output is an int *
+    function: str | None = None  # a pointer to a function with the signature of FUNCTIONS[function]
+
+    @property
+    def scalar(self) -> bool:
+        """A double passed by value (shape ``()``, neither a flag, an int nor a function)."""
+        return self.shape == () and not (self.flag or self.integer or self.function)
+
+    @property
+    def array(self) -> bool:
+        """An array of doubles (``const double *`` or ``double *`` in C)."""
+        return self.shape != ()
 
     def size(self, sizes: dict[str, int]) -> tuple[int, ...]:
-        """The concrete shape for a system's ``{"n": ..., "p": ..., "m": ...}``."""
+        """The concrete shape for a system's ``{"n": ..., "p": ..., "m": ...}`` (and, for a run,
+        the values of :data:`RUN_DIMS`)."""
         return tuple(d if isinstance(d, int) else sizes[d] for d in self.shape)
 
     def c_length(self) -> str:
-        """The number of doubles in C, in the header's macros N, P and M."""
-        parts = [str(d) if isinstance(d, int) else d.upper() for d in self.shape]
+        """The number of doubles in C, in the header's macros N, P and M and the run's counts."""
+        parts = [str(d) if isinstance(d, int) else RUN_DIMS.get(d, d.upper()) for d in self.shape]
         return " * ".join(parts) if parts else "1"
 
 
@@ -173,7 +198,6 @@ FUNCTIONS: dict[str, FunctionSpec] = {
             ("Y",),
             "The paper's appendix regressor Y0(q, q', v0, a0) exactly as printed (for its errata).",
             kinds=("paper",),
-            in_c=False,
         ),
     )
 }
@@ -181,3 +205,40 @@ FUNCTIONS: dict[str, FunctionSpec] = {
 # The joint-space dynamics every system has (and the C of every system carries).
 DYNAMICS = ("H", "C", "G", "Y", "inverse_dynamics", "forward_dynamics")
 KINEMATICS = ("tool_position", "tool_jacobian", "tool_jdot_qd")
+
+
+# The arguments every controller's whole-run simulator has besides the controller's own gains
+# (coopgen.control.base.simulation_spec puts them together).
+RUN_ARGS: dict[str, Arg] = _args(
+    Arg("q0", ("n",), "rad or m", "joint positions at t = 0"),
+    Arg("qd0", ("n",), "rad/s or m/s", "joint rates at t = 0"),
+    Arg(
+        "regressor", (), "", "the controller's Y(q, q', v, a): a function with the signature of "
+        "<prefix>_regressor (e.g. <prefix>_printed_regressor); NULL: the system's own",
+        nullable=True, function="Y",
+    ),
+    Arg("ref", ("grid", 3, "n"), "rad, rad/s, rad/s^2",
+        "the reference at t_j = j dt / 2, j = 0 .. 2 steps: row j is (q_des, qd_des, qdd_des)"),
+    Arg("dist", ("grid", "n"), "N m", "torque disturbance at the joints at the same times, or NULL",
+        nullable=True),
+    Arg("plant_pi", ("p",), "SI (kg, kg m, kg m^2)", "the plant's (true) parameters"),
+    Arg("friction", (), "1", "joint friction: the fraction of |tau_i| lost against the motion, 0..1"),
+    Arg("friction_speed", (), "rad/s", "v_s of the friction's tanh(q'_i / v_s), > 0"),
+    Arg("dt", (), "s", "the RK4 step, > 0"),
+    Arg("steps", (), "", "number of RK4 steps, >= 1", integer=True),
+    Arg("hold", (), "", "the control is sampled every hold steps and held (zero-order); 1: at every "
+        "RK4 stage", integer=True),
+    Arg("decimation", (), "", "the log keeps every decimation-th step, >= 1", integer=True),
+    Arg("error_bound", (), "rad", "the run stops when some |e_i| exceeds this, > 0 (INFINITY: never)"),
+    Arg("log_q", ("rows", "n"), "rad or m", "joint positions at the logged steps"),
+    Arg("log_qd", ("rows", "n"), "rad/s or m/s", "joint rates at the logged steps"),
+    Arg("log_tau", ("rows", "n"), "N m or N", "the controller's torque applied from each logged step"),
+    Arg("log_V", ("rows",), "J", "the controller's Lyapunov function at the logged steps"),
+    Arg("q_stop", ("n",), "rad or m", "joint positions of the first state that broke the error bound"),
+    Arg("stopped_at", (), "", "steps when the run completed, else the step of the first state it "
+        "could not continue from (the log holds the steps before it)", integer=True),
+)  # fmt: skip
+RUN_INPUTS = ("regressor", "ref", "dist", "plant_pi", "friction", "friction_speed", "dt", "steps", "hold",
+              "decimation", "error_bound")  # fmt: skip
+RUN_OUTPUTS = ("log_q", "log_qd", "log_tau", "log_V")
+RUN_RESULTS = ("q_stop", "stopped_at")

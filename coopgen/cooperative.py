@@ -53,6 +53,19 @@ def check_closure(model: Model, q: Array) -> None:
         )
 
 
+def check_closure_rows(model: Model, q: Array) -> None:
+    """:func:`check_closure` for a stack of configurations (N, n), naming the first bad row."""
+    residual = model.backend.call_stacked("constraint_residual", len(q), [q], [True]).reshape(len(q), -1)
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(residual) <= RESIDUAL_TOL).all(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise EvaluationError(
+            f"row {k}: q = {q[k].tolist()}: the following arms cannot keep their contacts (contact "
+            f"residual {np.max(np.abs(residual[k])):.3g} m); q is outside the closed chain's workspace"
+        )
+
+
 def arm_configurations(model: Model, q: Array) -> list[Array]:
     if has_closure_check(model):
         check_closure(model, q)

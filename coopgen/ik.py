@@ -3,7 +3,9 @@ and the derivation (the nominal poses of a cooperative system's arms).
 
 Damped Newton (Levenberg-Marquardt) from a warm start, or from a fixed grid of seeds when none is
 given; among the converged solutions the preferred branch wins (elbow-up for the paper's arm), then
-the one nearest the seed or the zero pose. Deterministic: no random seeds.
+the one nearest the seed or the zero pose. Deterministic: no random seeds. When the kinematics take
+stacks (``PointKinematics.batched``), the seeds run side by side, each with its own damping, one
+stacked call per iteration for all of them.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ class PointKinematics:
     jacobian: Callable[[Array], Array]
     name: str = "the arm"
     branch: Branch | None = None
+    batched: bool = False  # position and jacobian also take stacks (N, n) -> (N, 3), (N, 3, n)
 
 
 def newton(kin: PointKinematics, p: Array, q0: Array, iterations: int = 60) -> tuple[Array, float]:
@@ -65,6 +68,35 @@ def newton(kin: PointKinematics, p: Array, q0: Array, iterations: int = 60) -> t
             if lam > 1e8:
                 break
     return q, float(np.sqrt(cost))
+
+
+def newton_many(kin: PointKinematics, p: Array, seeds: Array, iterations: int = 60) -> tuple[Array, Array]:
+    """:func:`newton` from every row of ``seeds`` (S, n) at once, with stacked calls of the
+    kinematics: each row takes the steps :func:`newton` would take from it. Returns (q, residual
+    norms), (S, n) and (S,)."""
+    q = seeds.astype(float).copy()
+    err = p - kin.position(q)
+    cost = np.einsum("ij,ij->i", err, err)
+    lam = np.full(len(q), 1e-6)
+    active = np.ones(len(q), dtype=bool)
+    eye = 1e-9 * np.eye(q.shape[1])
+    for _ in range(iterations):
+        active &= cost >= TOLERANCE**2
+        if not active.any():
+            break
+        J = kin.jacobian(q)
+        A = np.einsum("kij,kil->kjl", J, J)
+        g = np.einsum("kij,ki->kj", J, err)
+        diag = np.einsum("kii->ki", A)
+        damped = A + lam[:, None, None] * (diag[:, :, None] * np.eye(q.shape[1]) + eye)
+        trial = q + np.linalg.solve(damped, g[:, :, None])[:, :, 0]
+        e_trial = p - kin.position(trial)
+        c_trial = np.einsum("ij,ij->i", e_trial, e_trial)
+        better = active & (c_trial < cost)
+        q[better], err[better], cost[better] = trial[better], e_trial[better], c_trial[better]
+        lam = np.where(better, np.maximum(lam / 10, 1e-12), np.where(active, lam * 10, lam))
+        active &= lam <= 1e8
+    return q, np.sqrt(cost)
 
 
 def _wrap(q: Array) -> Array:
@@ -98,8 +130,11 @@ def solve_ik(kin: PointKinematics, p: Array, q0: Array | None = None) -> Array:
     reference = q0 if q0 is not None else np.zeros(kin.n)
     best: tuple[tuple[int, float], Array] | None = None
     closest = np.inf
-    for seed in seeds:
-        q, res = newton(kin, p, seed)
+    if kin.batched:
+        solved = zip(*newton_many(kin, p, np.array(seeds)))
+    else:
+        solved = (newton(kin, p, seed) for seed in seeds)
+    for q, res in solved:
         closest = min(closest, res)
         if res > TOLERANCE * 10:
             continue

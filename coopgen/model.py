@@ -5,6 +5,12 @@ parameter vector ``pi`` last (defaulting to the description's nominal values). E
 checked against ``coopgen.contract`` before the backend sees it, and every result is checked to be
 finite: a bad argument is an :class:`~coopgen.errors.InputError`, a model without an answer there an
 :class:`~coopgen.errors.EvaluationError` (both ``ValueError``), the same on every backend.
+
+Every function of the contract also takes stacks: an input of shape (N, k) is N values, and the
+result is stacked, (N, ...) (``coopgen.batch``), in one call into the C or one CasADi map. On the C
+backend the checks are the C's own: a call goes straight to the compiled extension
+(``coopgen.backends.c_extension``), and only when that cannot answer does the checked path below run
+to say why.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from . import cooperative
 from .arrays import Array, as_array, as_vector
 from .backends import Backend
 from .backends.casadi import CasadiBackend, system_sizes
+from .batch import as_input, row_of, stack_rows
 from .contract import ARGS, FUNCTIONS
 from .control import Controller
 from .errors import EvaluationError, InputError
@@ -33,6 +40,18 @@ BACKENDS = ("casadi", "c")
 def available_models() -> list[str]:
     """Names of the systems ``load_model`` finds (``$COOPGEN_PATH``, then the shipped ones)."""
     return sorted(available_systems())
+
+
+def fastest_backend() -> str:
+    """``"c"`` when a C compiler is at hand (the C backend's calls cost the least), else
+    ``"casadi"``: the command line's default."""
+    from .backends.c_library import CompilerError, find_compiler
+
+    try:
+        find_compiler()
+    except CompilerError:
+        return "casadi"
+    return "c"
 
 
 def load_model(name_or_path: str | os.PathLike[str], backend: str = "casadi") -> Model:
@@ -68,6 +87,7 @@ class Model:
         self.gravity = info.gravity
         self.sizes = system_sizes(info)
         self._closure_checked = "constraint_residual" in info.functions
+        self._fast = backend.fast_functions({"pi": self.param_sets["nominal"]})
         branch = info.ik_branch
         self._point = PointKinematics(
             self.n,
@@ -75,6 +95,7 @@ class Model:
             self.tool_jacobian,
             repr(self.name),
             Branch(branch.joint, branch.sign) if branch else None,
+            batched=True,
         )
 
     def __repr__(self) -> str:
@@ -98,13 +119,28 @@ class Model:
 
     # --- calling the contract's functions ----------------------------------------------------
     def _call(self, name: str, *args: Any) -> Array:
+        fast = self._fast.get(name)
+        if fast is not None:
+            out = fast(*args)
+            if out is not None:
+                return out
+        return self._checked_call(name, args)
+
+    def _checked_call(self, name: str, args: tuple[Any, ...]) -> Array:
         spec = FUNCTIONS[name]
-        values = []
+        values, stacked = [], []
         for arg_name, x in zip(spec.inputs, args):
             if arg_name == "pi" and x is None:
-                values.append(self.param_sets["nominal"])
+                value, stack = self.param_sets["nominal"], False
+            elif len(shape := ARGS[arg_name].size(self.sizes)) == 1:
+                value, stack = as_input(x, shape[0], arg_name)
             else:
-                values.append(as_array(x, ARGS[arg_name].size(self.sizes), arg_name))
+                value, stack = as_array(x, shape, arg_name), False
+            values.append(value)
+            stacked.append(stack)
+        rows = stack_rows(spec.inputs, values, stacked)
+        if rows is not None:
+            return self._stacked_call(name, values, stacked, rows)
         if self._closure_checked and spec.inputs[0] == "q" and name in _CLOSED_CHAIN:
             cooperative.check_closure(self, values[0])
         out = self.backend.call(name, *values)
@@ -112,9 +148,24 @@ class Model:
             raise EvaluationError(f"{name}: the result is not finite at {_describe(spec.inputs, values)}")
         return out
 
+    def _stacked_call(self, name: str, values: list[Array], stacked: list[bool], rows: int) -> Array:
+        spec = FUNCTIONS[name]
+        shape = ARGS[spec.outputs[0]].size(self.sizes)
+        if rows == 0:
+            return np.zeros((0, *shape))
+        if self._closure_checked and spec.inputs[0] == "q" and name in _CLOSED_CHAIN:
+            cooperative.check_closure_rows(self, values[0] if stacked[0] else values[0][None, :])
+        out = self.backend.call_stacked(name, rows, values, stacked)
+        finite = np.isfinite(out.reshape(rows, -1)).all(axis=1)
+        if not finite.all():
+            k = int(np.argmin(finite))
+            where = _describe(spec.inputs, row_of(values, stacked, k))
+            raise EvaluationError(f"{name}: the result is not finite at row {k}: {where}")
+        return out
+
     # --- dynamics ----------------------------------------------------------------------------
     def H(self, q: ArrayLike, pi: ArrayLike | None = None) -> Array:
-        """Joint-space inertia matrix H(q), n x n."""
+        """Joint-space inertia matrix H(q), n x n (a stack of q or pi: (N, n, n))."""
         return self._call("H", q, pi)
 
     def C(self, q: ArrayLike, qd: ArrayLike, pi: ArrayLike | None = None) -> Array:
@@ -171,7 +222,7 @@ class Model:
         its Python reference otherwise. Returns the step's outputs (tau first)."""
         bound = ctrl.bind(self)
         state = bound.initial_state() if x is None else as_vector(x, len(bound.initial_state()), "x")
-        if not self.backend.has(bound.step.name):
+        if not self.backend.has(bound.step.name) or bound.c_unsupported() is not None:
             return bound.reference_step(self, q, qd, q_des, qd_des, qdd_des, state)
         reference = [
             as_vector(v, self.n, k) for v, k in zip((q, qd, q_des, qd_des, qdd_des), bound.step.inputs)

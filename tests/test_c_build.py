@@ -19,6 +19,7 @@ import coopgen
 from coopgen.backends import c_library
 from coopgen.contract import FUNCTIONS
 from coopgen.control import CONTROLLERS
+from coopgen_derive.emit.c.kernels import KERNELS as SYMPY_KERNELS
 
 STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
 SYSTEMS = json.loads((GENERATED / "index.json").read_text())
@@ -86,14 +87,16 @@ def test_header_declares_the_api_and_sizes() -> None:
         assert meta["source"] in text and meta["source_sha256"] in text and "Do not edit" in text
         for spec in FUNCTIONS.values():
             declared = re.search(rf"\bint {prefix}_{spec.c_name}\(", text) is not None
-            assert declared == spec.in_c, spec.c_name
+            assert declared == (spec.in_c and spec.name in meta["functions"]), spec.c_name
         for ctrl in CONTROLLERS.values():
             assert re.search(rf"\bint {prefix}_{ctrl.step.c_name}\(", text), ctrl.step.c_name
+            assert re.search(rf"\bint {prefix}_{ctrl.simulation.c_name}\(", text), ctrl.simulation.c_name
 
 
 def test_sympy_form_computes_sin_and_cos_once_per_call() -> None:
     """In a source emitted from sympy, the expression kernels read sin/cos from their s[], c[]
-    arguments; each public function fills each entry at most once."""
+    arguments; each public function fills each entry at most once. (A kernel printed from a CasADi
+    Function, such as the paper's printed regressor, computes its own.)"""
     for system in SYSTEMS:
         prefix = _prefix(system)
         meta = json.loads((GENERATED / system / "model.json").read_text())
@@ -101,13 +104,17 @@ def test_sympy_form_computes_sin_and_cos_once_per_call() -> None:
             continue
         text = (_c_dir(system) / f"{prefix}.c").read_text()
         bodies = re.split(r"\n(?=static |int )", text)
+        checked = 0
         for body in bodies:
-            if body.startswith("static void kernel_"):
+            kernel = re.match(r"static void kernel_(\w+)\(", body)
+            if kernel and kernel.group(1) in SYMPY_KERNELS:
                 assert not re.search(r"\b(sin|cos)\(", body), body[:200]
+                checked += 1
             elif body.startswith(f"int {prefix}_"):
                 calls = re.findall(r"\b(sin|cos)\(q\[(\d+)\]\)", body)
                 assert len(calls) == len(set(calls)), body[:200]
                 assert len(calls) == len(re.findall(r"\b(?:sin|cos)\(", body))
+        assert checked == len(SYMPY_KERNELS), system
 
 
 def _parse_example(stdout: str) -> dict[str, dict[str, list[float]]]:

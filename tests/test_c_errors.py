@@ -13,7 +13,7 @@ import pytest
 from conftest import GENERATED
 
 import coopgen
-from coopgen.backends.c import c_functions
+from coopgen.backends.c import c_functions, is_run
 
 SYSTEMS = sorted(json.loads((GENERATED / "index.json").read_text()))
 SENTINEL = 123.456
@@ -69,9 +69,12 @@ def api(request) -> Api:
 
 def _entries(api: Api) -> list[tuple[str, list[tuple[str, int]], list[tuple[str, int]], list]]:
     """(C name, inputs, outputs, extra scalar arguments after the inputs), from the contract and
-    the controllers' steps; flags (the robust law's norm_bound) both ways."""
+    the controllers' steps; flags (the robust law's norm_bound) both ways. (The whole-run
+    simulators' refusals are tested in test_c_simulate.py.)"""
     out = []
     for spec, table in c_functions(api.model.info).values():
+        if is_run(spec, table):
+            continue
         args = spec.args(table)
         length = {a.name: int(np.prod(a.size(api.sizes))) for a in args}
         ins = [(a.name, length[a.name]) for a in args if a.name in spec.inputs and not a.flag]

@@ -27,6 +27,17 @@ class Backend(Protocol):
         """The saved ``casadi.Function`` of ``name`` (for composing graphs; any backend has it)."""
         ...
 
+    def call_stacked(self, name: str, rows: int, args: list[np.ndarray], stacked: list[bool]) -> np.ndarray:
+        """Function ``name`` at ``rows`` rows at once, (rows, *shape): each argument a stack
+        (rows, k) where ``stacked``, else one value shared by every row."""
+        ...
+
+    def fast_functions(self, defaults: dict[str, np.ndarray]) -> dict[str, Any]:
+        """Callables that answer a call by themselves (arrays in, an array out) or return None
+        when they cannot (the caller's checked path then says why); ``defaults[arg]`` where an
+        input is None. May be empty."""
+        ...
+
     def has(self, name: str) -> bool:
         """Whether the system has function ``name``."""
         ...

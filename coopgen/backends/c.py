@@ -1,7 +1,8 @@
 """Evaluate a system's generated C through ctypes, with the CasADi backend's names, shapes and
-results. Every function of ``coopgen.contract`` that the C has, and every controller's step, is
-called the same way from its :class:`~coopgen.contract.FunctionSpec`; the functions the C does not
-carry (a cooperative system's per-arm maps) come from the system's saved CasADi Functions."""
+results. Every function of ``coopgen.contract`` that the C has, every controller's step and every
+controller's whole-run simulator is called the same way from its
+:class:`~coopgen.contract.FunctionSpec`; the functions the C does not carry (a cooperative system's
+per-arm maps) come from the system's saved CasADi Functions."""
 
 from __future__ import annotations
 
@@ -12,14 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from ..contract import ARGS, FUNCTIONS, Arg, FunctionSpec
+from ..contract import ARGS, FUNCTIONS, RUN_DIMS, Arg, FunctionSpec, run_sizes
 from ..control import CONTROLLERS
 from ..errors import EvaluationError, InputError
 from ..schema import SystemInfo
-from .c_library import build_library
-from .casadi import SavedFunctions, system_sizes
+from .c_extension import build_extension
+from .c_library import CompilerError, build_library
+from .casadi import SavedFunctions, stacked_call, system_sizes
 
 ERR_SINGULAR = -100
+ERR_NOT_FINITE = -101
+ERR_NO_CLOSURE = -102
+ERR_DIVERGED = -103
 
 
 def c_functions(info: SystemInfo) -> dict[str, tuple[FunctionSpec, dict[str, Arg]]]:
@@ -27,7 +32,32 @@ def c_functions(info: SystemInfo) -> dict[str, tuple[FunctionSpec, dict[str, Arg
     out = {name: (spec, ARGS) for name, spec in FUNCTIONS.items() if spec.in_c and name in info.functions}
     for ctrl in CONTROLLERS.values():
         out[ctrl.step.name] = (ctrl.step, ARGS | ctrl.step_args)
+        out[ctrl.simulation.name] = (ctrl.simulation, ctrl.simulation_args)
     return out
+
+
+def is_run(spec: FunctionSpec, table: dict[str, Arg]) -> bool:
+    """Whether a function's arrays are sized by its int arguments (a whole-run simulator)."""
+    return any(d in RUN_DIMS for a in spec.args(table) for d in a.shape)
+
+
+def argument_error(spec: FunctionSpec, args: list[Arg], code: int) -> ValueError:
+    """The error of a C function's return code."""
+    name = spec.name
+    if code == ERR_SINGULAR:
+        return EvaluationError(f"{name}: H(q) is singular for these parameters (C error {code})")
+    k = -code
+    if 1 <= k <= len(args):
+        return InputError(
+            f"{name}: argument {args[k - 1].name!r} is invalid: non-finite or out of range (C error {code})"
+        )
+    return EvaluationError(f"{name}: C error {code}")
+
+
+def c_argtype(arg: Arg, output: bool) -> Any:
+    if arg.flag or (arg.integer and not output):
+        return ctypes.c_int
+    return ctypes.c_double if arg.scalar else ctypes.c_void_p
 
 
 class _Entry:
@@ -85,16 +115,53 @@ class _Entry:
             buf[:] = arr
 
     def error(self, code: int) -> ValueError:
-        name = self.spec.name
-        if code == ERR_SINGULAR:
-            return EvaluationError(f"{name}: H(q) is singular for these parameters (C error {code})")
-        k = -code
-        if 1 <= k <= len(self.args):
-            return InputError(
-                f"{name}: argument {self.args[k - 1].name!r} is invalid: non-finite or out of range "
-                f"(C error {code})"
-            )
-        return EvaluationError(f"{name}: C error {code}")
+        return argument_error(self.spec, self.args, code)
+
+
+class _RunEntry:
+    """A whole-run simulator: its arrays are sized by its int arguments, so the caller's arrays
+    are passed as they are (one call per run: no buffers to prepare) and the outputs allocated."""
+
+    def __init__(
+        self, fn: Any, spec: FunctionSpec, table: dict[str, Arg], sizes: dict[str, int], address: Any
+    ):
+        self.fn, self.spec, self.sizes = fn, spec, sizes
+        self.args = spec.args(table)
+        self.address = address  # function name -> its C address
+
+    def __call__(self, inputs: tuple[Any, ...]) -> tuple[int, list[Any]]:
+        spec = self.spec
+        given = dict(zip(spec.inputs, inputs))
+        sizes = self.sizes | run_sizes(max(int(given["steps"]), 1), max(int(given["decimation"]), 1))
+        values: list[Any] = []
+        keep = []
+        for arg, x in zip(self.args, inputs):
+            if arg.flag or arg.integer:
+                values.append(int(x))
+            elif arg.scalar:
+                values.append(float(x))
+            elif arg.function is not None:
+                values.append(None if x is None else self.address(x))
+            elif x is None and arg.nullable:
+                values.append(None)
+            else:
+                a = np.ascontiguousarray(x, dtype=float)
+                if a.size != int(np.prod(arg.size(sizes))):
+                    raise InputError(
+                        f"{spec.name}: argument {arg.name!r} has {a.size} entries, expected shape "
+                        f"{arg.size(sizes)}"
+                    )
+                keep.append(a)
+                values.append(a.ctypes.data)
+        outputs = []
+        for arg in self.args[len(inputs) :]:
+            out = np.zeros(arg.size(sizes) or (1,), dtype=np.intc if arg.integer else float)
+            outputs.append(out)
+            values.append(out.ctypes.data)
+        code = self.fn(*values)
+        if -len(self.args) <= code < 0:
+            raise argument_error(spec, self.args, code)
+        return code, [int(o[0]) if o.dtype == np.intc else o for o in outputs]
 
 
 class CBackend:
@@ -117,6 +184,25 @@ class CBackend:
         self.specs = c_functions(info)
         self._local = threading.local()
         self._local.entries = self._make_entries()  # built now: a missing symbol fails at load
+        self.fast_error = ""
+        self.extension = None
+        plain = [(spec, table) for name, (spec, table) in self.specs.items() if name in FUNCTIONS]
+        try:
+            self.extension = build_extension(self.prefix, source, self.library_path, plain, self.sizes)
+        except CompilerError as exc:  # no Python headers: every call goes through ctypes
+            self.fast_error = str(exc)
+
+    def fast_functions(self, defaults: dict[str, np.ndarray]) -> dict[str, Any]:
+        """The extension's callables (``coopgen.backends.c_extension``): arrays in, a new array out
+        (stacked inputs: stacked results), or None where they cannot answer; ``defaults[arg]`` is
+        used where an input is None. Empty without the extension."""
+        if self.extension is None:
+            return {}
+        out = {}
+        for name in self.extension.names():
+            spec = FUNCTIONS[name]
+            out[name] = self.extension.kernel(name, tuple(defaults.get(a) for a in spec.inputs))
+        return out
 
     @property
     def _entries(self) -> dict[str, _Entry]:
@@ -125,14 +211,31 @@ class CBackend:
             entries = self._local.entries = self._make_entries()
         return entries
 
-    def _make_entries(self) -> dict[str, _Entry]:
-        entries = {}
+    def _make_entries(self) -> dict[str, Any]:
+        entries: dict[str, Any] = {}
         for name, (spec, table) in self.specs.items():
             fn = getattr(self.lib, f"{self.prefix}_{spec.c_name}")
-            fn.argtypes = [ctypes.c_int if a.flag else ctypes.c_void_p for a in spec.args(table)]
+            fn.argtypes = [c_argtype(a, a.name in spec.outputs) for a in spec.args(table)]
             fn.restype = ctypes.c_int
-            entries[name] = _Entry(fn, spec, table, self.sizes)
+            if is_run(spec, table):
+                entries[name] = _RunEntry(fn, spec, table, self.sizes, self.address)
+            else:
+                entries[name] = _Entry(fn, spec, table, self.sizes)
         return entries
+
+    def address(self, name: str) -> int:
+        """The C address of contract function ``name`` (for an argument that takes a function)."""
+        if name not in self.specs:
+            raise InputError(
+                f"function {name!r}: the C of {self.info.name!r} has {', '.join(sorted(self.specs))}"
+            )
+        fn = getattr(self.lib, f"{self.prefix}_{FUNCTIONS[name].c_name}")
+        return ctypes.cast(fn, ctypes.c_void_p).value
+
+    def run(self, name: str, *args: Any) -> tuple[int, list[Any]]:
+        """A whole-run simulator: (its return code, its outputs). An invalid argument raises; the
+        other codes say why a run stopped (``ERR_DIVERGED``, ``ERR_NOT_FINITE``, ...)."""
+        return self._entries[name](args)
 
     def has(self, name: str) -> bool:
         return name in self.specs or name in self.saved.names
@@ -149,6 +252,29 @@ class CBackend:
             raise ValueError(f"function {name!r}: the C backend has {', '.join(sorted(self._entries))}")
         return entry(args)[0]
 
+    def call_stacked(self, name: str, rows: int, args: list[np.ndarray], stacked: list[bool]) -> np.ndarray:
+        """Function ``name`` at ``rows`` rows, (rows, *shape): one call per row (the extension's
+        callables do this in C; this is the path that names the row that fails)."""
+        if name not in self._entries:
+            return self.saved_stacked(name, rows, args, stacked)
+        out = []
+        for k in range(rows):
+            try:
+                out.append(self.call(name, *[a[k] if s else a for a, s in zip(args, stacked)]))
+            except ValueError as exc:
+                raise type(exc)(f"row {k}: {exc}") from None
+        return np.array(out)
+
+    def saved_stacked(self, name: str, rows: int, args: list[np.ndarray], stacked: list[bool]) -> np.ndarray:
+        out = stacked_call(self.saved(name), rows, args, stacked)[0]
+        return out.reshape((rows, *ARGS[FUNCTIONS[name].outputs[0]].size(self.sizes)))
+
     def call_all(self, name: str, *args: Any) -> list[np.ndarray]:
         """Every output of a C function (a controller step has two)."""
-        return self._entries[name](args)
+        entry = self._entries[name]
+        if isinstance(entry, _RunEntry):
+            code, outputs = entry(args)
+            if code != 0:
+                raise argument_error(entry.spec, entry.args, code)
+            return outputs
+        return entry(args)

@@ -41,30 +41,39 @@ def find_compiler() -> str:
     return path
 
 
+def digest_of(*parts: bytes) -> str:
+    digest = hashlib.sha256()
+    for part in parts:
+        digest.update(hashlib.sha256(part).digest())
+    return digest.hexdigest()[:24]
+
+
 def build_library(source: Path, header: Path) -> Path:
     """Compile ``source`` into ``<cache>/<hash>/lib<stem>.so`` unless it is there already."""
     cc = find_compiler()
     lib_name = f"lib{source.stem}{'.dylib' if sys.platform == 'darwin' else '.so'}"
     command = [cc, *CFLAGS, "-I", str(header.parent), "-o", "{out}", str(source), "-lm"]
-    digest = hashlib.sha256()
-    for part in (source.read_bytes(), header.read_bytes(), " ".join(command).encode()):
-        digest.update(hashlib.sha256(part).digest())
-    folder = cache_root() / digest.hexdigest()[:24]
-    lib = folder / lib_name
-    if lib.exists():
-        return lib
-    folder.mkdir(parents=True, exist_ok=True)
-    # build beside the target, then rename: concurrent builders never see a half-written file
-    fd, tmp = tempfile.mkstemp(prefix=f".{lib_name}.", dir=folder)
+    folder = cache_root() / digest_of(source.read_bytes(), header.read_bytes(), " ".join(command).encode())
+    return compile_once(folder / lib_name, command, str(source))
+
+
+def compile_once(target: Path, command: list[str], what: str) -> Path:
+    """Run ``command`` (``{out}`` standing for the output file) to make ``target`` unless it
+    exists. It builds beside the target, then renames: concurrent builders never see a
+    half-written file."""
+    if target.exists():
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
     os.close(fd)
     try:
         run = subprocess.run(
             [tmp if part == "{out}" else part for part in command], capture_output=True, text=True
         )
         if run.returncode != 0:
-            raise CompilerError(f"compiling {source} failed ({' '.join(command)}):\n{run.stderr}")
-        os.replace(tmp, lib)
+            raise CompilerError(f"compiling {what} failed ({' '.join(command)}):\n{run.stderr}")
+        os.replace(tmp, target)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
-    return lib
+    return target

@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..model import BACKENDS, fastest_backend
 from ..paper.reproduce import reproduce
 
 
@@ -20,6 +21,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("results"), help="folder (default: %(default)s)")
     p.add_argument("--system", default="paper", help="generated system (default: %(default)s)")
     p.add_argument("--dt", type=float, default=1e-4, help="RK4 step, s (default: %(default)s)")
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default=fastest_backend(),
+        help="the model's backend (runs are in C on either)",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures (no matplotlib needed)")
     p.add_argument(
         "--logs", action="store_true", help="also write each run's log (log_<path>_<controller>.npz)"
@@ -30,8 +37,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     results = reproduce(
-        args.out, system=args.system, dt=args.dt, plots=not args.no_plots, save_logs=args.logs
-    )
+        args.out, system=args.system, dt=args.dt, plots=not args.no_plots, save_logs=args.logs,
+        backend=args.backend,
+    )  # fmt: skip
     print((args.out / "results.md").read_text())
     held = sum(c["holds"] for c in results["claims"])
     elapsed = time.perf_counter() - t0

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control import CONTROLLERS
-from ..model import available_models, load_model
+from ..model import BACKENDS, available_models, fastest_backend, load_model
 from ..paper.scenario import paper_controller, paper_path
 from ..sim import ERROR_BOUND, Disturbances, ProgressBar, SimulationDiverged, SimulationLog, simulate
 from ..tasks.paths import QuinticTimeLaw, WaypointPath
@@ -73,6 +73,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sim.add_argument("--no-projection", action="store_true", help="adaptive: no box [table2, table3]")
     sim.add_argument("--norm-bound", action="store_true", help="robust: Eq. 27 instead of Eq. 30")
     sim.add_argument("--error-bound", type=float, default=None, help="stop when some |e_i| exceeds this, rad")
+    sim.add_argument("--backend", choices=BACKENDS, default=fastest_backend(), help="the model's backend")
+    sim.add_argument("--engine", default="auto", help="auto (the C when it can), c, casadi or python")
     sim.set_defaults(run=run)
 
 
@@ -89,7 +91,7 @@ def _disturbances(args: argparse.Namespace, n: int) -> Disturbances:
 
 
 def run(args: argparse.Namespace) -> int:
-    model = load_model(args.system)
+    model = load_model(args.system, backend=args.backend)
     ctrl = paper_controller(model, args.controller, args.path, not args.no_projection, args.norm_bound)
     if args.lam is not None:
         ctrl = dataclasses.replace(ctrl, lam=args.lam)
@@ -116,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
             disturbances=_disturbances(args, model.n),
             error_bound=ERROR_BOUND if args.error_bound is None else args.error_bound,
             progress=ProgressBar(label),
+            engine=args.engine,
         )
     except SimulationDiverged as exc:
         print(f"coopgen simulate: {exc}", file=sys.stderr)

@@ -115,6 +115,13 @@ class AdaptiveController(Controller):
     def effective_parameters(self, signals: dict[str, Array]) -> Array:
         return signals["pi_hat"][-1]
 
+    def c_unsupported(self) -> str | None:
+        return (
+            None
+            if self.sign == 1.0
+            else f"sign = {self.sign} (a flipped adaptation law) is only in the Python forms"
+        )
+
     def step_inputs(self, x: Array) -> list[Any]:
         return [x, self.lam, self.kd, self.kpi, self.pi_lo, self.pi_hi]
 

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..arrays import as_vector
-from ..contract import ARGS, Arg, FunctionSpec
+from ..contract import ARGS, RUN_ARGS, RUN_INPUTS, RUN_OUTPUTS, RUN_RESULTS, Arg, FunctionSpec
 from ..errors import InputError
 from .ops import NUMPY
 
@@ -85,6 +85,33 @@ def step_spec(
     return FunctionSpec(name, name, REFERENCE_INPUTS + inputs, outputs, summary)
 
 
+def simulation_spec(cls: type[Controller]) -> tuple[FunctionSpec, dict[str, Arg]]:
+    """A controller's whole-run simulator in C, ``<prefix>_simulate_<name>``, and its argument
+    table: the initial state, the step's own inputs (its state's as the value at t = 0), the run's
+    inputs (coopgen.contract.RUN_ARGS), then the log: the run's, the state's and each signal's."""
+    table = ARGS | RUN_ARGS | cls.step_args
+    own = cls.step.inputs[len(REFERENCE_INPUTS) :]
+    logs = []
+    logged = ([cls.state] if cls.state is not None else []) + list(cls.signals)
+    for sig in logged:
+        if sig is cls.state:
+            arg = table[sig.name]
+            table[sig.name] = dataclasses.replace(arg, doc=f"{arg.doc}, at t = 0")
+        unit = table[sig.name].unit if sig.name in table else ""
+        log = Arg(f"log_{sig.name}", ("rows", sig.size), unit, f"{sig.label} at the logged steps")
+        table[log.name] = log
+        logs.append(log.name)
+    spec = FunctionSpec(
+        f"simulate_{cls.name}",
+        f"simulate_{cls.name}",
+        ("q0", "qd0", *own, *RUN_INPUTS),
+        (*RUN_OUTPUTS, *logs, *RUN_RESULTS),
+        f"A whole run of the {cls.title} law: RK4 of the plant with the controller, the disturbances "
+        "and the sampled control of coopgen.sim.simulate, logged at every decimation-th step.",
+    )
+    return spec, table
+
+
 class Controller(ABC):
     """The interface the engines, the command line, the plots and the C emitter go through."""
 
@@ -96,8 +123,16 @@ class Controller(ABC):
     signals: ClassVar[tuple[Signal, ...]] = ()  # other logged outputs of the law
     lyapunov_latex: ClassVar[str] = r"\frac{1}{2}\sigma^T H \sigma + e^T \Lambda K_D e"
 
+    simulation: ClassVar[FunctionSpec]  # the whole-run simulator, <prefix>_simulate_<name>
+    simulation_args: ClassVar[dict[str, Arg]]  # every argument of the simulator
+
     lam: Any
     kd: Any
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "step" in cls.__dict__:  # a concrete controller: its simulator follows from its step
+            cls.simulation, cls.simulation_args = simulation_spec(cls)
 
     # --- configuration -------------------------------------------------------------------------
     def bind(self, model: Model) -> Controller:
@@ -141,6 +176,10 @@ class Controller(ABC):
         raise NotImplementedError
 
     # --- the C step ----------------------------------------------------------------------------
+    def c_unsupported(self) -> str | None:
+        """Why the C (its step and its simulator) cannot evaluate this controller, or None."""
+        return None
+
     @abstractmethod
     def step_inputs(self, x: Array) -> list[Any]:
         """The step's inputs after the reference, in ``step.inputs`` order (None for NULL)."""

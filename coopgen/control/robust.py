@@ -98,6 +98,13 @@ class RobustController(Controller):
     def effective_parameters(self, signals: dict[str, Array]) -> Array:
         return np.asarray(self.pi0) + signals["u"][-1]
 
+    def c_unsupported(self) -> str | None:
+        return (
+            None
+            if self.sign == 1.0
+            else f"sign = {self.sign} (a flipped robust term) is only in the Python forms"
+        )
+
     def step_inputs(self, x: Array) -> list[Any]:
         return [self.pi0, self.rho, self.eps, self.lam, self.kd, self.norm_bound]
 

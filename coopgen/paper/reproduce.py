@@ -70,7 +70,6 @@ def printed_bias(
     this path, if already computed."""
     if not has_printed_regressor(model):
         return None
-    printed = model.backend.casadi_function(PRINTED_Y)
     ref = reference
     if ref is None:
         ref = joint_reference(model, paper_path(path), reference_times(duration, dt)[1], QuinticTimeLaw())
@@ -79,7 +78,7 @@ def printed_bias(
     for kind in CONTROLLERS:
         ctrl = paper_controller(model, kind, path)
         bar = ProgressBar(f"{model.name} {path:10s} {kind:15s} (printed Y)") if progress else None
-        log_p = simulate(model, ref, ctrl, duration=duration, dt=dt, regressor=printed, progress=bar)
+        log_p = simulate(model, ref, ctrl, duration=duration, dt=dt, regressor=PRINTED_Y, progress=bar)
         log_d = derived[kind] if derived is not None else simulate(model, ref, ctrl, duration=duration, dt=dt)
         final = log_p.t >= duration - FINAL_WINDOW - 1e-12
         e1 = np.degrees(log_p.e[final, 0])
@@ -129,15 +128,16 @@ def reproduce(
     plots: bool = True,
     progress: bool = True,
     save_logs: bool = False,
+    backend: str = "casadi",
 ) -> dict[str, Any]:
-    """Run the cases and the printed-regressor row on ``system``; write everything into
-    ``out_dir``; return the content of results.json."""
+    """Run the cases and the printed-regressor row on ``system`` (loaded on ``backend``); write
+    everything into ``out_dir``; return the content of results.json."""
     from ..model import load_model
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    model = load_model(system)
+    model = load_model(system, backend=backend)
     references: dict[str, JointReference] = {}
     logs = run_cases(model, dt=dt, progress=progress, references=references)
     results: dict[str, Any] = {

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..contract import FUNCTIONS
 from ..control import Controller, resolve_parameters
 from ..errors import InputError
 from .log import Array
@@ -49,6 +50,9 @@ class RunSetup:
     friction: float  # fraction of the commanded torque
     friction_speed: float
     regressor: Any  # ca.Function (q, qd, v, a) -> Y, or a numeric callable (the Python engine)
+    regressor_name: str | None = "Y"  # the system function the regressor is (None: a given Function)
+    error_bound: float = np.inf  # rad
+    decimation: int = 1  # the log keeps every decimation-th step
 
 
 def payload_index(model: Model) -> int:
@@ -73,9 +77,24 @@ def _symbolic(f: Any) -> ca.Function:
     return f if f.is_a("SXFunction") else f.expand()
 
 
+def system_regressor(model: Model, name: str) -> ca.Function:
+    """The system's function ``name`` if it has the regressor's signature (q, qd, v, a) -> Y."""
+    spec = FUNCTIONS.get(name)
+    if (
+        spec is None
+        or spec.inputs != FUNCTIONS["Y"].inputs
+        or spec.outputs != ("Y",)
+        or not model.backend.has(name)
+    ):
+        names = [f for f, sp in FUNCTIONS.items() if sp.outputs == ("Y",) and model.backend.has(f)]
+        raise InputError(f"regressor {name!r}: {model.name!r} has the regressors {names}")
+    return model.backend.casadi_function(name)
+
+
 def setup_run(
-    model: Model, ctrl: Controller, plant: str | ArrayLike, dist: Disturbances, regressor: Any
-) -> RunSetup:
+    model: Model, ctrl: Controller, plant: str | ArrayLike, dist: Disturbances, regressor: Any,
+    error_bound: float = np.inf, decimation: int = 1,
+) -> RunSetup:  # fmt: skip
     plant_pi = resolve_parameters(model, plant, "plant")
     payload = float(dist.payload_mass)
     if not np.isfinite(payload) or payload < 0:
@@ -90,11 +109,17 @@ def setup_run(
         )
     if not isinstance(ctrl, Controller):
         raise InputError(f"controller: expected a coopgen.control.Controller, got {type(ctrl).__name__}")
+    if isinstance(decimation, bool) or not isinstance(decimation, int | np.integer) or decimation < 1:
+        raise InputError(f"decimation: expected a whole number of steps >= 1, got {decimation!r}")
+    name = "Y" if regressor is None else regressor if isinstance(regressor, str) else None
     return RunSetup(
         model=model,
         ctrl=ctrl.bind(model),
         plant_pi=plant_pi,
         friction=friction / 100.0,
         friction_speed=speed,
-        regressor=_symbolic(regressor) if regressor is not None else model.backend.casadi_function("Y"),
+        regressor=_symbolic(system_regressor(model, name) if name is not None else regressor),
+        regressor_name=name,
+        error_bound=float(error_bound),
+        decimation=int(decimation),
     )

@@ -9,11 +9,14 @@ stopped them). The control is either continuous (evaluated at every RK4 stage) o
 controller would run. The log also holds every arm's joint torques for a cooperative system
 (Model.distribute's split).
 
-Two engines give the same numbers (tested): ``"casadi"`` composes controller, plant and state flow
-from the generated Functions into one RK4 step (``casadi_engine``), and ``"python"`` is the plain
-reference loop over numpy calls (``python_engine``). A state that turns non-finite or an error
-beyond ``error_bound`` stops the run with :class:`SimulationDiverged`, which carries the log up to
-the last good step.
+Three engines give the same numbers (tested): ``"c"`` is the system's generated C simulator, the
+whole run in one call (``c_engine``; a model on the CasADi backend compiles its system's C once),
+``"casadi"`` composes controller, plant and state flow from the generated Functions into one RK4
+step (``casadi_engine``), and ``"python"`` is the plain reference loop over numpy calls
+(``python_engine``). ``"auto"`` (the default) is the C unless the run needs what only CasADi has (a
+regressor given as a CasADi Function) or there is no C compiler. A state that turns non-finite or an
+error beyond ``error_bound`` stops the run with :class:`SimulationDiverged`, which carries the log
+up to the last good step.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from ..control import Controller
 from ..errors import InputError
 from ..tasks.paths import QuinticTimeLaw, ToolPath
 from ..tasks.reference import JointReference, joint_reference
+from . import c_engine
 from .casadi_engine import run_casadi
 from .log import Array, SimulationDiverged, SimulationLog
 from .python_engine import run_python
@@ -38,7 +42,7 @@ if TYPE_CHECKING:
     from ..model import Model
 
 ERROR_BOUND = 0.5  # rad: the paper's errors are fractions of a degree; half a radian is a failure
-ENGINES = {"casadi": run_casadi, "python": run_python}
+ENGINES = {"c": c_engine.run_c, "casadi": run_casadi, "python": run_python}
 
 
 def reference_times(duration: float, dt: float) -> tuple[int, Array]:
@@ -62,6 +66,20 @@ def _hold(control_rate: float | None, dt: float) -> int:
     if hold < 1 or abs(hold * dt - period) > 1e-9 * period:
         raise InputError(f"control_rate: {control_rate!r} Hz is not a whole number of steps dt = {dt!r} s")
     return hold
+
+
+def _engine(engine: str, s: RunSetup) -> str:
+    """The engine that runs ``s``: ``engine``, or for "auto" the C when it can."""
+    if engine not in ENGINES and engine != "auto":
+        raise InputError(f"engine {engine!r}: expected one of auto, {', '.join(ENGINES)}")
+    if engine in ("auto", "c"):
+        why = c_engine.unavailable(s)
+        if why is None:
+            return "c"
+        if engine == "c":
+            raise InputError(f"engine 'c': {why}")
+        return "casadi"
+    return engine
 
 
 def _first_bad(n: int, bound: float) -> Callable[[Array, Array], tuple[int, str] | None]:
@@ -104,25 +122,27 @@ def simulate(
     disturbances: Disturbances | None = None,
     regressor: Any = None,
     error_bound: float = ERROR_BOUND,
-    engine: str = "casadi",
+    engine: str = "auto",
     progress: Callable[[float], None] | None = None,
     q0: ArrayLike | None = None,
     qd0: ArrayLike | None = None,
+    decimation: int = 1,
 ) -> SimulationLog:
     """Run ``controller`` on ``model`` along ``path`` (or a :class:`JointReference` computed on
     :func:`reference_times`) for ``duration`` seconds and return the log.
 
-    ``plant``: the true parameters (set name or vector). ``regressor``: the controller's Y, a
-    CasADi Function (q, qd, v, a) -> n x p; by default the model's own. ``q0``, ``qd0``: initial
-    state (default: on the reference, at rest). Raises :class:`SimulationDiverged` (with the log
-    so far) when the state becomes non-finite or some |e_i| exceeds ``error_bound`` rad."""
-    if engine not in ENGINES:
-        raise InputError(f"engine {engine!r}: expected one of {', '.join(ENGINES)}")
+    ``plant``: the true parameters (set name or vector). ``regressor``: the controller's Y, the
+    name of a system function with Y's signature (``"Y"``, the default, or ``"printed_Y"``) or a
+    CasADi Function (q, qd, v, a) -> n x p. ``q0``, ``qd0``: initial state (default: on the
+    reference, at rest). ``decimation``: the log keeps every decimation-th step (1: all).
+    Raises :class:`SimulationDiverged` (with the log so far) when the state becomes non-finite or
+    some |e_i| exceeds ``error_bound`` rad."""
     if not error_bound > 0:  # inf is allowed: no bound
         raise InputError(f"error_bound: expected a positive angle in rad (or inf), got {error_bound!r}")
     n = model.n
     dist = disturbances or Disturbances()
-    s = setup_run(model, controller, plant, dist, regressor)
+    s = setup_run(model, controller, plant, dist, regressor, error_bound, decimation)
+    engine = _engine(engine, s)
     steps, grid = reference_times(duration, dt)
     hold = _hold(control_rate, dt)
     ref, path_name = _reference(model, path, grid, law)
@@ -142,7 +162,10 @@ def simulate(
     X, tau, V, signals, bad = ENGINES[engine](
         s, dt, steps, R, d, hold, x0, _first_bad(n, error_bound), progress
     )
-    return _log(s, path_name, dt, grid[::2], ref, X, tau, V, signals, bad)
+    k = s.decimation
+    if engine != "c" and k > 1:  # the C logs every k-th step itself
+        X, tau, V, signals = X[::k], tau[::k], V[::k], [sg[::k] for sg in signals]
+    return _log(s, path_name, dt, grid[::2][::k], ref, X, tau, V, signals, bad)
 
 
 def _log(
@@ -162,9 +185,9 @@ def _log(
         t=t[:k],
         q=X[:, :n],
         qd=X[:, n : 2 * n],
-        q_des=ref.q[::2][:k],
-        qd_des=ref.qd[::2][:k],
-        qdd_des=ref.qdd[::2][:k],
+        q_des=ref.q[::2][:: s.decimation][:k],
+        qd_des=ref.qd[::2][:: s.decimation][:k],
+        qdd_des=ref.qdd[::2][:: s.decimation][:k],
         tau=tau,
         V=V,
         signals=named,
@@ -182,9 +205,8 @@ def _distribute(model: Model, log: SimulationLog) -> Array | None:
     of Model.distribute, P = W (W^T W)^-1 tau with q_i' = W_i q', evaluated for all steps at once."""
     if not model.is_cooperative or len(log.t) == 0:
         return None
-    steps, n = len(log.t), model.n
-    W = np.asarray(model.backend.casadi_function("constraint_map").map(steps)(log.q.T).full())
-    W = W.reshape(W.shape[0], steps, n).transpose(1, 0, 2)  # (steps, sum of arm joints, n)
+    steps = len(log.t)
+    W = model.backend.call_stacked("constraint_map", steps, [log.q], [True])  # (steps, arm joints, n)
     WtW = np.einsum("kij,kil->kjl", W, W)
     return np.einsum("kij,kj->ki", W, np.linalg.solve(WtW, log.tau[:, :, None])[:, :, 0])
 

@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..backends.casadi import evaluate_columns
 from .paths import QuinticTimeLaw, ToolPath
 
 if TYPE_CHECKING:
@@ -141,11 +142,10 @@ def joint_reference(
         ) from None
 
     m = len(t)
-    q = np.asarray(_continuation(model).mapaccum("ik_path", m)(q_start, p.T).full()).T
+    (q,) = evaluate_columns(_continuation(model).mapaccum("ik_path", m), [q_start, p])
     q[0] = q_start
-    rates = _differential(model).map(m)
-    qd, qdd, det, residual = (np.asarray(x.full()) for x in rates(q.T, p.T, dp.T, ddp.T))
-    qd, qdd, det, residual = qd.T, qdd.T, det.ravel(), residual.ravel()
+    qd, qdd, det, residual = evaluate_columns(_differential(model).map(m), [q, p, dp, ddp])
+    det, residual = det.ravel(), residual.ravel()
 
     bad_reach = ~np.isfinite(residual) | (residual > IK_RESIDUAL_TOL)
     bad_det = ~np.isfinite(det) | (np.abs(det) < singular_tol)

@@ -16,6 +16,8 @@ from typing import Any
 import casadi as ca
 import sympy as sp
 
+from coopgen.contract import FUNCTIONS
+
 from ...derive.system import DerivedSystem
 from ..casadi.functions import system_functions
 from .printer import KernelPrinter, c_double, count_ops, ops_summary, trig_normal_form, wrap_declaration
@@ -290,3 +292,17 @@ def casadi_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
             values = [funcs[fn_of.get(kname, kname)](*[x[a] for a in ins])]
         kernels[kname] = casadi_kernel(kname, [(a, x[a]) for a in ins], list(zip(outs, values)))
     return kernels
+
+
+def function_kernels(sys: DerivedSystem, kernel_of: dict[str, str]) -> dict[str, Kernel]:
+    """Kernels of the contract functions a system has only as CasADi Functions (``sys.functions``,
+    e.g. the paper's appendix regressor as printed), printed from CasADi's instruction list;
+    ``kernel_of`` maps a function's name to its kernel's."""
+    out = {}
+    for name, kname in kernel_of.items():
+        if kname in KERNELS or name not in sys.functions:
+            continue
+        spec, f = FUNCTIONS[name], sys.functions[name]
+        x = [ca.SX.sym(a, f.size1_in(i), f.size2_in(i)) for i, a in enumerate(spec.inputs)]
+        out[kname] = casadi_kernel(kname, list(zip(spec.inputs, x)), [(spec.outputs[0], f(*x))])
+    return out

@@ -1,10 +1,11 @@
 """DerivedSystem -> standalone C99: ``<system>/c/`` holds one header (the documented API), one
 source, an example and a Makefile, rendered from the jinja2 templates in ``templates/``.
 
-The public functions are those of ``coopgen.contract`` that the C carries, and every controller's
-step (``coopgen.control.CONTROLLERS``, each with its template block in ``templates/controllers/``);
-their signatures, argument documentation and checks are rendered from those declarations, never
-written here. Each public function checks its inputs, computes sin/cos once, calls the kernels
+The public functions are those of ``coopgen.contract`` that the C carries, every controller's
+step (``coopgen.control.CONTROLLERS``, each with its template block in ``templates/controllers/``)
+and every controller's whole-run simulator (``templates/simulate.c.jinja`` with the controller's
+hook); their signatures, argument documentation and checks are rendered from those declarations,
+never written here. Each public function checks its inputs, computes sin/cos once, calls the kernels
 (``kernels.py``) and writes its outputs only when they are finite. The files carry a banner naming
 the description and its sha256, never a time: regenerating from the same description gives the
 same bytes.
@@ -22,7 +23,7 @@ from coopgen.contract import ARGS, FUNCTIONS, Arg, FunctionSpec
 from coopgen.control import CONTROLLERS
 
 from ...derive.system import DerivedSystem
-from .kernels import KERNELS, Kernel, casadi_kernels, form_of, sympy_kernels
+from .kernels import KERNELS, Kernel, casadi_kernels, form_of, function_kernels, sympy_kernels
 from .printer import c_double, ops_summary, wrap_declaration
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -39,10 +40,13 @@ KERNELS_OF = {
     "tool_position": ["tool_position"],
     "tool_jacobian": ["tool_jacobian"],
     "tool_jdot_qd": ["tool_jdot_qd"],
+    "printed_Y": ["printed_regressor"],  # the paper's appendix regressor, printed from its CasADi form
 }
 # Functions whose whole body is one kernel call on their own arguments.
-ONE_KERNEL = ("H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd")
+ONE_KERNEL = ("H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd", "printed_Y")
 CLOSED_CHAIN = ("H", "C", "G", "Y", "inverse_dynamics", "forward_dynamics")
+# The kernels a simulator's RK4 stage calls (for the sin/cos it needs and its operation count).
+SIMULATION_KERNELS = ["regressor", "dynamics", "mass_matrix"]
 
 
 def environment() -> jinja2.Environment:
@@ -64,16 +68,37 @@ def c_prefix(name: str) -> str:
     return prefix
 
 
+def c_type(prefix: str, arg: Arg, output: bool) -> str:
+    """The C type of an argument: arrays by pointer, flags, counts and scalars by value (an int
+    output by pointer), a function by its pointer typedef."""
+    if arg.flag or arg.integer:
+        return "int *" if output else "int "
+    if arg.function is not None:
+        return f"{prefix}_{FUNCTIONS[arg.function].c_name}_fn "
+    if arg.scalar:
+        return "double "
+    return "double *" if output else "const double *"
+
+
 def c_signature(prefix: str, spec: FunctionSpec, table: dict[str, Arg]) -> str:
-    params = []
-    for arg in spec.args(table):
-        if arg.flag:
-            params.append(f"int {arg.name}")
-        elif arg.name in spec.outputs:
-            params.append(f"double *{arg.name}")
-        else:
-            params.append(f"const double *{arg.name}")
+    params = [c_type(prefix, arg, arg.name in spec.outputs) + arg.name for arg in spec.args(table)]
     return wrap_declaration(f"int {prefix}_{spec.c_name}", params)
+
+
+def function_typedef(prefix: str, name: str) -> dict[str, str]:
+    """``typedef int (*<prefix>_<c_name>_fn)(...)``: a pointer to a function of the contract."""
+    spec = FUNCTIONS[name]
+    head = f"typedef int (*{prefix}_{spec.c_name}_fn)"
+    declaration = c_signature(prefix, spec, ARGS).replace(f"int {prefix}_{spec.c_name}", head, 1)
+    return {"doc": f"a function with the signature of {prefix}_{spec.c_name}", "declaration": declaration}
+
+
+def _ctype_label(arg: Arg, output: bool) -> str:
+    if arg.array:
+        return f"[{arg.c_length()}]"
+    if arg.flag or arg.integer:
+        return "int *" if output else "int"
+    return "function" if arg.function is not None else "double"
 
 
 def _function(
@@ -82,6 +107,7 @@ def _function(
 ) -> dict[str, Any]:  # fmt: skip
     args = []
     for position, arg in enumerate(spec.args(table), start=1):
+        output = arg.name in spec.outputs
         args.append(
             {
                 "name": arg.name,
@@ -89,9 +115,11 @@ def _function(
                 "length": arg.c_length(),
                 "unit": arg.unit,
                 "doc": arg.doc,
-                "output": arg.name in spec.outputs,
+                "output": output,
                 "flag": arg.flag,
                 "nullable": arg.nullable,
+                "array": arg.array,
+                "ctype": _ctype_label(arg, output),
             }
         )
     trig = sorted({t for k in plan for t in kernels[k].trig}, key=lambda t: (t[1], t[0]))
@@ -123,15 +151,19 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
     else:
         raise ValueError(f"form {form!r}: expected 'sympy' or 'casadi'")
     closure = "closure" in kernels
+    extra = function_kernels(sys, {name: plan[0] for name, plan in KERNELS_OF.items()})
+    kernels |= extra
     functions = [
         _function(prefix, FUNCTIONS[name], ARGS, kernels, plan, None, form, closure)
         for name, plan in KERNELS_OF.items()
+        if all(k in kernels for k in plan)
     ]
     for ctrl in CONTROLLERS.values():
         table = ARGS | ctrl.step_args
         functions.append(
             _function(prefix, ctrl.step, table, kernels, ["regressor"], ctrl.name, form, closure)
         )
+    simulations = [simulation(prefix, ctrl, kernels, form, closure) for ctrl in CONTROLLERS.values()]
     param_sets = [{"name": k, "numbers": [c_double(x) for x in v]} for k, v in sys.param_sets.items()]
     return {
         "system": sys.name,
@@ -145,13 +177,47 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
         "n_params": len(sys.pi),
         "param_names": list(sys.param_names),
         "param_sets": param_sets,
-        "kernels": [kernels[k] for k in list(KERNELS) + (["closure"] if closure else [])],
+        "kernels": [kernels[k] for k in list(KERNELS) + (["closure"] if closure else []) + list(extra)],
         "functions": functions,
+        "simulations": simulations,
+        "sim": simulation_sizes(simulations, kernels),
+        "typedefs": [function_typedef(prefix, name) for name in _pointed_functions()],
         "by_name": {f["name"]: f for f in functions},
         "closure": closure,
         "gravity": c_double(sys.gravity),
         "example_q": [c_double(x) for x in example_state(sys)],
     }
+
+
+def simulation(
+    prefix: str, ctrl: Any, kernels: dict[str, Kernel], form: str, closure: bool
+) -> dict[str, Any]:
+    """A controller's simulator: the function's context, its state (the step input it starts
+    from) and its logged signals, with their C lengths."""
+    spec, table = ctrl.simulation, ctrl.simulation_args
+    f = _function(prefix, spec, table, kernels, SIMULATION_KERNELS, ctrl.name, form, closure)
+    state = ctrl.state
+    f["state"] = {"input": state.name, "length": state.size.upper()} if state is not None else None
+    f["signals"], offset = [], []
+    for sig in ctrl.signals:
+        f["signals"].append(
+            {"name": f"log_{sig.name}", "length": sig.size.upper(), "offset": " + ".join(offset) or "0"}
+        )
+        offset.append(sig.size.upper())
+    f["signals_length"] = " + ".join(offset) or "0"
+    return f
+
+
+def simulation_sizes(simulations: list[dict[str, Any]], kernels: dict[str, Kernel]) -> dict[str, Any]:
+    """What the simulators share: the most signals one logs (at least 1), the sin/cos a stage needs."""
+    trig = sorted({t for k in SIMULATION_KERNELS for t in kernels[k].trig}, key=lambda t: (t[1], t[0]))
+    return {"signal_count": max([len(f["signals"]) for f in simulations] + [1]), "trig": trig}
+
+
+def _pointed_functions() -> list[str]:
+    """The contract functions that some simulator takes a pointer to."""
+    names = {a.function for ctrl in CONTROLLERS.values() for a in ctrl.simulation_args.values() if a.function}
+    return sorted(names)
 
 
 def example_state(sys: DerivedSystem) -> list[float]:
