@@ -132,7 +132,9 @@ class _RunEntry:
     def __call__(self, inputs: tuple[Any, ...]) -> tuple[int, list[Any]]:
         spec = self.spec
         given = dict(zip(spec.inputs, inputs))
-        sizes = self.sizes | run_sizes(max(int(given["steps"]), 1), max(int(given["decimation"]), 1))
+        steps, decimation = int(given["steps"]), int(given["decimation"])
+        counted = steps >= 1 and decimation >= 1  # else the C refuses them before reading an array
+        sizes = self.sizes | run_sizes(max(steps, 1), max(decimation, 1))
         values: list[Any] = []
         keep = []
         for arg, x in zip(self.args, inputs):
@@ -146,7 +148,7 @@ class _RunEntry:
                 values.append(None)
             else:
                 a = np.ascontiguousarray(x, dtype=float)
-                if a.size != int(np.prod(arg.size(sizes))):
+                if counted and a.size != int(np.prod(arg.size(sizes))):
                     raise InputError(
                         f"{spec.name}: argument {arg.name!r} has {a.size} entries, expected shape "
                         f"{arg.size(sizes)}"

@@ -28,7 +28,8 @@ def run_python(
     """The arguments and results of :func:`coopgen.sim.casadi_engine.run_casadi`."""
     m, n, ctrl = s.model, s.model.n, s.ctrl
     nc = len(ctrl.initial_state())
-    regress = _numeric(s.regressor)
+    name = s.regressor_name
+    regress = _numeric(s.regressor) if name is None else (lambda *args: m.backend.call(name, *args))
 
     def r(j: int) -> tuple[Array, Array, Array]:
         return R[j, :n], R[j, n : 2 * n], R[j, 2 * n :]
