@@ -121,3 +121,37 @@ def lyapunov_figure(logs: dict[str, SimulationLog], title: str, path: str | Path
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def sweep_figure(rows: list[dict[str, Any]], controllers: tuple[str, ...], n: int, path: str | Path) -> Path:
+    """A sweep's error distribution: for each joint (columns) the RMS and the largest |e| (rows,
+    degrees) of the completed runs, one box per controller; the title counts the runs that did not
+    complete."""
+    plt = _pyplot()
+    figures = (("rms_error_deg", "RMS error (deg)"), ("max_abs_error_deg", "max |e| (deg)"))
+    fig, axes = plt.subplots(len(figures), n, figsize=(3.2 * n, 5.6), dpi=120, squeeze=False)
+    done = [r for r in rows if r["status"] == "complete"]
+    for i, (key, label) in enumerate(figures):
+        for j in range(n):
+            ax = axes[i][j]
+            data = [[r[f"{key}_{j + 1}"] for r in done if r["controller"] == c] for c in controllers]
+            shown = [(c, d) for c, d in zip(controllers, data) if d]
+            if shown:
+                box = ax.boxplot([d for _, d in shown], patch_artist=True, showfliers=True)
+                for patch, (c, _) in zip(box["boxes"], shown):
+                    patch.set_facecolor(COLOURS.get(c, "tab:gray"))
+                    patch.set_alpha(0.5)
+                ax.set_xticks(range(1, len(shown) + 1), [c.replace("_", " ") for c, _ in shown], fontsize=8)
+            ax.set_title(f"joint {j + 1}", fontsize=9)
+            if j == 0:
+                ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+    runs = len(rows) // max(len(controllers), 1)
+    stopped = {c: sum(r["controller"] == c and r["status"] != "complete" for r in rows) for c in controllers}
+    note = ", ".join(f"{c}: {k} did not complete" for c, k in stopped.items() if k)
+    fig.suptitle(f"{runs} runs per controller" + (f" ({note})" if note else ""), fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

@@ -62,6 +62,9 @@ def test_the_wheel_carries_systems_descriptions_and_templates_and_no_generic_pac
         "coopgen_derive/models/paper-arm.toml",
         "coopgen_derive/emit/c/templates/system.c.jinja",
         "coopgen_derive/emit/c/templates/controllers/adaptive.c.jinja",
+        "coopgen_derive/emit/c/templates/simulate.c.jinja",
+        "coopgen/backends/extension.c",
+        "coopgen/backends/extension.h",
     ):
         assert needed in names, needed
     size = installed["wheel"].stat().st_size
@@ -78,6 +81,7 @@ def test_installed_runtime_loads_both_backends_from_elsewhere(installed) -> None
         a = coopgen.load_model("paper")
         c = coopgen.load_model("paper", backend="c")
         assert "site-packages" in str(a.folder), a.folder
+        assert c._fast, c.backend.fast_error  # the extension builds from the installed glue
         print(json.dumps({
             "diff": float(np.abs(a.H(q) - c.H(q)).max()),
             "H00": float(a.H(q)[0, 0]),

@@ -7,9 +7,9 @@ import argparse
 import sys
 
 from .. import __version__
-from . import derive, info, reproduce, simulate
+from . import derive, info, reproduce, simulate, sweep
 
-COMMANDS = (info, derive, simulate, reproduce)
+COMMANDS = (info, derive, simulate, reproduce, sweep)
 EXIT_USAGE = 2  # bad input: the message names the field and the value
 
 

@@ -97,16 +97,25 @@ def printed_bias(
     return out
 
 
+def run_figures(log: SimulationLog) -> dict[str, Any]:
+    """The figures results.json reports for one run, unrounded: per joint the errors and the
+    largest torque (``SimulationLog.metrics`` over the last second), and the torque's variation."""
+    fig: dict[str, Any] = log.metrics(FINAL_WINDOW)
+    fig["torque_variation"] = float(np.abs(np.diff(log.tau, axis=0)).sum())
+    return fig
+
+
 def summarise(logs: dict[str, dict[str, SimulationLog]]) -> dict[str, Any]:
     """results.json's per-case figures (rounded to four significant digits)."""
     out: dict[str, Any] = {}
     for path, by_ctrl in logs.items():
         out[path] = {}
         for kind, log in by_ctrl.items():
-            m = log.metrics(FINAL_WINDOW)
-            fig = {k: [significant(x) for x in v] for k, v in m.items()}
-            fig["torque_variation"] = significant(float(np.abs(np.diff(log.tau, axis=0)).sum()))
-            out[path][kind] = fig
+            fig = run_figures(log)
+            out[path][kind] = {
+                k: significant(v) if isinstance(v, float) else [significant(x) for x in v]
+                for k, v in fig.items()
+            }
     return out
 
 

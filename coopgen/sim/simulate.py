@@ -127,6 +127,7 @@ def simulate(
     q0: ArrayLike | None = None,
     qd0: ArrayLike | None = None,
     decimation: int = 1,
+    arm_torques: bool = True,
 ) -> SimulationLog:
     """Run ``controller`` on ``model`` along ``path`` (or a :class:`JointReference` computed on
     :func:`reference_times`) for ``duration`` seconds and return the log.
@@ -135,6 +136,8 @@ def simulate(
     name of a system function with Y's signature (``"Y"``, the default, or ``"printed_Y"``) or a
     CasADi Function (q, qd, v, a) -> n x p. ``q0``, ``qd0``: initial state (default: on the
     reference, at rest). ``decimation``: the log keeps every decimation-th step (1: all).
+    ``arm_torques``: fill ``log.tau_arms`` for a cooperative system (False: leave it None, which
+    saves a third of a short run's time when only the figures are wanted).
     Raises :class:`SimulationDiverged` (with the log so far) when the state becomes non-finite or
     some |e_i| exceeds ``error_bound`` rad."""
     if not error_bound > 0:  # inf is allowed: no bound
@@ -165,12 +168,12 @@ def simulate(
     k = s.decimation
     if engine != "c" and k > 1:  # the C logs every k-th step itself
         X, tau, V, signals = X[::k], tau[::k], V[::k], [sg[::k] for sg in signals]
-    return _log(s, path_name, dt, grid[::2][::k], ref, X, tau, V, signals, bad)
+    return _log(s, path_name, dt, grid[::2][::k], ref, X, tau, V, signals, bad, arm_torques)
 
 
 def _log(
     s: RunSetup, path_name: str, dt: float, t: Array, ref: JointReference, X: Array, tau: Array,
-    V: Array, signals: list[Array], bad: tuple[int, str] | None,
+    V: Array, signals: list[Array], bad: tuple[int, str] | None, arm_torques: bool = True,
 ) -> SimulationLog:  # fmt: skip
     model, ctrl, n = s.model, s.ctrl, s.model.n
     k = len(X)
@@ -192,7 +195,7 @@ def _log(
         V=V,
         signals=named,
     )
-    log.tau_arms = _distribute(model, log)
+    log.tau_arms = _distribute(model, log) if arm_torques else None
     if bad is not None:
         stop_t = bad[0] * dt
         log.message = f"{model.name}/{ctrl.name}: simulation stopped at t = {stop_t:.4f} s: {bad[1]}"

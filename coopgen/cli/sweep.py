@@ -1,0 +1,84 @@
+"""``coopgen sweep``: ``coopgen simulate``'s scenario run many times, with the plant's true
+parameters drawn from the Section VII box (or a TOML file of ranges) and optionally the gains on a
+grid, on all cores (or a Dask cluster), into ``--out DIR``: runs.parquet (a row per run),
+sweep.json and summary.png."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..paper.scenario import CONTROLLERS
+from ..sim import ERROR_BOUND
+from ..sweep import SweepSpec, run_sweep
+from ..sweep.executors import EXECUTORS
+from . import simulate
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    # simulate's flags, as simulate's own parser defines them, then the sweep's
+    scratch = argparse.ArgumentParser(add_help=False).add_subparsers()
+    simulate.add_parser(scratch)
+    p = sub.add_parser(
+        "sweep",
+        help="run a scenario many times: parameters from the Section VII box, gains on a grid",
+        description=__doc__,
+        parents=[scratch.choices["simulate"]],
+        conflict_handler="resolve",
+    )
+    p.add_argument("--out", type=Path, required=True, help="folder for runs.parquet, sweep.json, summary.png")
+    p.add_argument("--samples", type=int, default=100, help="parameter draws (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="of numpy's default generator (default: %(default)s)")
+    p.add_argument(
+        "--controllers",
+        type=lambda s: tuple(x.strip() for x in s.split(",") if x.strip()),
+        help=f"a comma-separated list of {', '.join(CONTROLLERS)} (default: --controller)",
+    )
+    p.add_argument(
+        "--ranges", type=Path, help="TOML: [parameters] name = [low, high] (default: table2..table3)"
+    )
+    p.add_argument("--grid", type=Path, help="TOML: [gains] lam = [[...], ...], kd = ... (every combination)")
+    p.add_argument("--executor", choices=EXECUTORS, default="local", help="local processes or a Dask cluster")
+    p.add_argument("--scheduler", help="the Dask scheduler's address (with --executor dask)")
+    p.add_argument("--workers", type=int, help="local processes (default: every core)")
+    p.add_argument("--no-plots", action="store_true", help="skip summary.png")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    spec = SweepSpec(
+        system=args.system,
+        backend=args.backend,
+        controllers=args.controllers or (args.controller,),
+        path=args.path,
+        waypoints=tuple(map(tuple, args.waypoints.tolist())) if args.waypoints is not None else None,
+        duration=args.duration,
+        dt=args.dt,
+        T=args.T,
+        control_rate=args.control_rate,
+        friction=args.friction,
+        payload=args.payload,
+        torque_disturbance=tuple(args.torque_disturbance) if args.torque_disturbance else None,
+        lam=tuple(args.lam) if args.lam is not None else None,
+        kd=tuple(args.kd) if args.kd is not None else None,
+        projection=not args.no_projection,
+        norm_bound=args.norm_bound,
+        error_bound=ERROR_BOUND if args.error_bound is None else args.error_bound,
+        engine=args.engine,
+    )
+    summary = run_sweep(
+        spec, args.out, args.samples, args.seed, args.plant, ranges=args.ranges, grid=args.grid,
+        executor_name=args.executor, scheduler=args.scheduler, workers=args.workers,
+        progress=not args.quiet, plot=not args.no_plots,
+    )  # fmt: skip
+    counts = ", ".join(f"{v} {k}" for k, v in summary["counts"].items())
+    rate = summary["runs_per_second"]
+    print(
+        f"{summary['runs']} runs ({counts}) in {summary['seconds']:.1f} s, {rate} runs/s; wrote {args.out}/"
+    )
+    stopped = summary["counts"]["diverged"] + summary["counts"]["failed"]
+    if stopped:
+        print(f"{stopped} runs did not complete: their rows hold the reason", file=sys.stderr)
+    return 0
