@@ -6,7 +6,7 @@ PIP    := $(PY) -m pip install --progress-bar on
 # sympy's CSE and set iteration must not vary between runs: generated/ is compared byte for byte.
 export PYTHONHASHSEED := 0
 
-.PHONY: setup setup-test generate test test-slow demo lint docs bench clean
+.PHONY: setup setup-test generate test test-slow demo lint docs bench bench-run clean
 
 # The main job needs the runtime, the derivation and the plots; the tests add Pinocchio, MuJoCo,
 # example-robot-data, the notebook tools (about 1.3 GB more).
@@ -49,9 +49,16 @@ lint: setup-test
 docs: setup-test
 	$(PY) -m coopgen_derive.notebooks.build --out build/docs
 
-# Per-call time of H, forward dynamics and Y: generated C (C loop, ctypes), CasADi, Pinocchio, lambdify.
+# Per-call time of H, forward dynamics and Y: generated C (C loop, ctypes), CasADi, Pinocchio, lambdify;
+# then the fast path: a whole run in C against a MuJoCo-stepped loop, Model.Y against Pinocchio from
+# Python, stacked against looped calls, sweep runs per second, reproduce's wall clock.
+# `make bench-run BENCH_FLAGS=--quick` (no set-up) is what the tests run.
 bench: setup-test
-	$(PY) bench/bench_dynamics.py
+	$(MAKE) bench-run
+
+bench-run:
+	$(PY) bench/bench_dynamics.py $(BENCH_FLAGS)
+	$(PY) bench/bench_fastpath.py $(BENCH_FLAGS)
 
 clean:
 	rm -rf $(VENV) build results .pytest_cache

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "tests")]  # the Pinocchio twin lives with the tests
 
 import coopgen  # noqa: E402
 
@@ -114,7 +114,7 @@ def c_loop(model: coopgen.Model, seconds: float) -> dict[str, float]:
     if cc is None:
         raise SystemExit("the C loop needs a C compiler (cc)")
     prefix = model.backend.prefix
-    header = model.folder.parent / "c" / model.name / f"{prefix}.h"
+    header = model.folder / model.info.c.header
     text = (
         (HERE / "c_loop.c.in")
         .read_text()
@@ -180,7 +180,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--system", default="paper-arm")
     parser.add_argument("--seconds", type=float, default=0.3, help="time per measurement")
+    parser.add_argument(
+        "--quick", action="store_true", help="that it runs: tiny measurements, no Pinocchio C++ build"
+    )
     args = parser.parse_args(argv)
+    if args.quick:
+        args.seconds = 0.005
     os.environ.setdefault("PYTHONHASHSEED", "0")
 
     cas = coopgen.load_model(args.system)
@@ -245,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit(f"{name} {f} differs from the C:\n{got}\nvs\n{want}")
 
     times = {"C, loop": c_loop(cee, args.seconds)}
-    if pin_ok:
+    if pin_ok and not args.quick:
         loop = pinocchio_loop(args.system, args.seconds)
         if loop is not None:
             pin_times, pin_H = loop

@@ -81,7 +81,7 @@ def test_installed_runtime_loads_both_backends_from_elsewhere(installed) -> None
         a = coopgen.load_model("paper")
         c = coopgen.load_model("paper", backend="c")
         assert "site-packages" in str(a.folder), a.folder
-        assert c._fast, c.backend.fast_error  # the extension builds from the installed glue
+        assert c.backend.extension is not None, c.backend.fast_error  # built from the installed glue
         print(json.dumps({
             "diff": float(np.abs(a.H(q) - c.H(q)).max()),
             "H00": float(a.H(q)[0, 0]),

@@ -14,7 +14,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
+CFLAGS = ("-std=c99", "-O3", "-fPIC", "-shared")
 
 
 class CompilerError(RuntimeError):

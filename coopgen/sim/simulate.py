@@ -161,7 +161,7 @@ def simulate(
             s.ctrl.initial_state(),
         ]
     )
-    R = np.hstack([ref.q, ref.qd, ref.qdd])
+    R = ref.stacked
     X, tau, V, signals, bad = ENGINES[engine](
         s, dt, steps, R, d, hold, x0, _first_bad(n, error_bound), progress
     )

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -63,6 +64,11 @@ class JointReference:
     qd: Array  # (m, n) rad/s
     qdd: Array  # (m, n) rad/s^2
     det_j: Array  # (m,) det of the tool Jacobian at q
+
+    @cached_property
+    def stacked(self) -> Array:
+        """(q_d, q_d', q_d'') side by side, (m, 3n): what the simulators read (made once)."""
+        return np.hstack([self.q, self.qd, self.qdd])
 
 
 def _start(model: Model, p: Array) -> Array:
