@@ -8,6 +8,7 @@
 
 #include "paper_arm.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stddef.h>
 
@@ -16,6 +17,7 @@
 #define OK PAPER_ARM_OK
 #define ERR_SINGULAR PAPER_ARM_ERR_SINGULAR
 #define ERR_NOT_FINITE PAPER_ARM_ERR_NOT_FINITE
+#define ERR_DIVERGED PAPER_ARM_ERR_DIVERGED
 
 const char *const paper_arm_param_names[PAPER_ARM_N_PARAMS] = {
     "pi1",
@@ -313,6 +315,17 @@ static void reference_terms(const double *q, const double *qd, const double *q_d
     }
 }
 
+/* Y(q, qd, v, a) from `regressor`, or from the system's own kernel when it is NULL */
+static int regress(paper_arm_regressor_fn regressor, const double *s, const double *c, const double *q,
+                   const double *qd, const double *v, const double *a, double *Y)
+{
+    if (regressor != NULL) {
+        return regressor(q, qd, v, a, Y);
+    }
+    kernel_regressor(s, c, q, qd, v, a, Y);
+    return OK;
+}
+
 /* Solves A x = b in place for a symmetric positive definite A (N x N row-major, overwritten by
  * its Cholesky factor L, A = L L^T; b: x on return). Returns OK, or ERR_SINGULAR when A is not
  * positive definite. Cholesky, not LU: a mass matrix that is not positive definite belongs to no
@@ -584,14 +597,54 @@ kernel_dynamics(s, c, q, qd, pi, H, x);
     return OK;
 }
 
+/* The adaptive law at one state: tau and pi_hat' (outputs written only when both are finite) */
+static int adaptive_law(const double *s, const double *c, paper_arm_regressor_fn regressor, const double *q,
+                        const double *qd, const double *q_des, const double *qd_des, const double *qdd_des,
+                        const double *pi_hat, const double *lambda, const double *kd, const double *kpi,
+                        const double *pi_lo, const double *pi_hi, double *tau, double *pi_hat_dot)
+{
+    double v0[N], a0[N], sigma[N], Y[N * P], t_tau[N], t_rate[P];
+    int i, k, err;
+    reference_terms(q, qd, q_des, qd_des, qdd_des, lambda, v0, a0, sigma);
+    err = regress(regressor, s, c, q, qd, v0, a0, Y);
+    if (err != OK) {
+        return err;
+    }
+    for (i = 0; i < N; ++i) {
+        double t = 0.0;
+        for (k = 0; k < P; ++k) {
+            t += Y[i * P + k] * pi_hat[k];
+        }
+        t_tau[i] = t + kd[i] * sigma[i];
+    }
+    for (k = 0; k < P; ++k) {
+        double r = 0.0;
+        for (i = 0; i < N; ++i) {
+            r += Y[i * P + k] * sigma[i];
+        }
+        r /= kpi[k];
+        if (pi_lo != NULL && ((pi_hat[k] <= pi_lo[k] && r < 0.0) || (pi_hat[k] >= pi_hi[k] && r > 0.0))) {
+            r = 0.0;
+        }
+        t_rate[k] = r;
+    }
+    if (!all_finite(t_tau, N) || !all_finite(t_rate, P)) {
+        return ERR_NOT_FINITE;
+    }
+    copy(tau, t_tau, N);
+    copy(pi_hat_dot, t_rate, P);
+    return OK;
+}
+
+
 int paper_arm_adaptive_step(const double *q, const double *qd, const double *q_des,
                             const double *qd_des, const double *qdd_des, const double *pi_hat,
                             const double *lambda, const double *kd, const double *kpi,
                             const double *pi_lo, const double *pi_hi, double *tau,
                             double *pi_hat_dot)
 {
-    double s[N] = {0.0}, c[N] = {0.0}, v0[N], a0[N], sigma[N], Y[N * P], t_tau[N], t_rate[P];
-    int i, k;
+    double s[N] = {0.0}, c[N] = {0.0};
+    int k;
     if (!all_finite(q, N)) {
         return -1;
     }
@@ -642,41 +695,75 @@ int paper_arm_adaptive_step(const double *q, const double *qd, const double *q_d
     s[1] = sin(q[1]);
     c[2] = cos(q[2]);
     s[2] = sin(q[2]);
+    return adaptive_law(s, c, NULL, q, qd, q_des, qd_des, qdd_des, pi_hat, lambda, kd, kpi, pi_lo, pi_hi, tau,
+                        pi_hat_dot);
+}
+
+/* The robust law at one state: tau, u and w = Y^T sigma (written only when finite; u and w may be
+ * NULL) */
+static int robust_law(const double *s, const double *c, paper_arm_regressor_fn regressor, const double *q,
+                      const double *qd, const double *q_des, const double *qd_des, const double *qdd_des,
+                      const double *pi0, const double *rho, const double *eps, const double *lambda,
+                      const double *kd, int norm_bound, double *tau, double *u, double *w_out)
+{
+    double v0[N], a0[N], sigma[N], Y[N * P], w[P], pi[P], t_tau[N];
+    int i, k, err;
     reference_terms(q, qd, q_des, qd_des, qdd_des, lambda, v0, a0, sigma);
-    kernel_regressor(s, c, q, qd, v0, a0, Y);
+    err = regress(regressor, s, c, q, qd, v0, a0, Y);
+    if (err != OK) {
+        return err;
+    }
+    for (k = 0; k < P; ++k) {
+        double t = 0.0;
+        for (i = 0; i < N; ++i) {
+            t += Y[i * P + k] * sigma[i];
+        }
+        w[k] = t;
+    }
+    if (norm_bound) {
+        double rr = 0.0, ww = 0.0, scale;
+        for (k = 0; k < P; ++k) {
+            rr += rho[k] * rho[k];
+            ww += w[k] * w[k];
+        }
+        ww = sqrt(ww);
+        scale = sqrt(rr) / (ww > eps[0] ? ww : eps[0]);
+        for (k = 0; k < P; ++k) {
+            pi[k] = scale * w[k];
+        }
+    } else {
+        for (k = 0; k < P; ++k) {
+            pi[k] = fabs(w[k]) > eps[k] ? (w[k] > 0.0 ? rho[k] : -rho[k]) : rho[k] * w[k] / eps[k];
+        }
+    }
     for (i = 0; i < N; ++i) {
         double t = 0.0;
         for (k = 0; k < P; ++k) {
-            t += Y[i * P + k] * pi_hat[k];
+            t += Y[i * P + k] * (pi0[k] + pi[k]);
         }
         t_tau[i] = t + kd[i] * sigma[i];
     }
-    for (k = 0; k < P; ++k) {
-        double r = 0.0;
-        for (i = 0; i < N; ++i) {
-            r += Y[i * P + k] * sigma[i];
-        }
-        r /= kpi[k];
-        if (pi_lo != NULL && ((pi_hat[k] <= pi_lo[k] && r < 0.0) || (pi_hat[k] >= pi_hi[k] && r > 0.0))) {
-            r = 0.0;
-        }
-        t_rate[k] = r;
-    }
-    if (!all_finite(t_tau, N) || !all_finite(t_rate, P)) {
+    if (!all_finite(t_tau, N) || !all_finite(pi, P) || !all_finite(w, P)) {
         return ERR_NOT_FINITE;
     }
     copy(tau, t_tau, N);
-    copy(pi_hat_dot, t_rate, P);
-return OK;
+    if (u != NULL) {
+        copy(u, pi, P);
+    }
+    if (w_out != NULL) {
+        copy(w_out, w, P);
+    }
+    return OK;
 }
+
 
 int paper_arm_robust_step(const double *q, const double *qd, const double *q_des,
                           const double *qd_des, const double *qdd_des, const double *pi0,
                           const double *rho, const double *eps, const double *lambda,
                           const double *kd, int norm_bound, double *tau, double *u)
 {
-    double s[N] = {0.0}, c[N] = {0.0}, v0[N], a0[N], sigma[N], Y[N * P], w[P], pi[P], t_tau[N];
-    int i, k;
+    double s[N] = {0.0}, c[N] = {0.0};
+    int k;
     if (!all_finite(q, N)) {
         return -1;
     }
@@ -721,54 +808,43 @@ int paper_arm_robust_step(const double *q, const double *qd, const double *q_des
     s[1] = sin(q[1]);
     c[2] = cos(q[2]);
     s[2] = sin(q[2]);
+    return robust_law(s, c, NULL, q, qd, q_des, qd_des, qdd_des, pi0, rho, eps, lambda, kd, norm_bound, tau, u,
+                      NULL);
+}
+
+/* The computed-torque law at one state: tau (written only when finite) */
+static int computed_torque_law(const double *s, const double *c, paper_arm_regressor_fn regressor,
+                               const double *q, const double *qd, const double *q_des, const double *qd_des,
+                               const double *qdd_des, const double *pi0, const double *lambda, const double *kd,
+                               double *tau)
+{
+    double v0[N], a0[N], sigma[N], Y[N * P], t_tau[N];
+    int i, k, err;
     reference_terms(q, qd, q_des, qd_des, qdd_des, lambda, v0, a0, sigma);
-    kernel_regressor(s, c, q, qd, v0, a0, Y);
-    for (k = 0; k < P; ++k) {
-        double t = 0.0;
-        for (i = 0; i < N; ++i) {
-            t += Y[i * P + k] * sigma[i];
-        }
-        w[k] = t;
-    }
-    if (norm_bound) {
-        double rr = 0.0, ww = 0.0, scale;
-        for (k = 0; k < P; ++k) {
-            rr += rho[k] * rho[k];
-            ww += w[k] * w[k];
-        }
-        ww = sqrt(ww);
-        scale = sqrt(rr) / (ww > eps[0] ? ww : eps[0]);
-        for (k = 0; k < P; ++k) {
-            pi[k] = scale * w[k];
-        }
-    } else {
-        for (k = 0; k < P; ++k) {
-            pi[k] = fabs(w[k]) > eps[k] ? (w[k] > 0.0 ? rho[k] : -rho[k]) : rho[k] * w[k] / eps[k];
-        }
+    err = regress(regressor, s, c, q, qd, v0, a0, Y);
+    if (err != OK) {
+        return err;
     }
     for (i = 0; i < N; ++i) {
         double t = 0.0;
         for (k = 0; k < P; ++k) {
-            t += Y[i * P + k] * (pi0[k] + pi[k]);
+            t += Y[i * P + k] * pi0[k];
         }
         t_tau[i] = t + kd[i] * sigma[i];
     }
-    if (!all_finite(t_tau, N) || !all_finite(pi, P)) {
+    if (!all_finite(t_tau, N)) {
         return ERR_NOT_FINITE;
     }
     copy(tau, t_tau, N);
-    if (u != NULL) {
-        copy(u, pi, P);
-    }
-return OK;
+    return OK;
 }
+
 
 int paper_arm_computed_torque_step(const double *q, const double *qd, const double *q_des,
                                    const double *qd_des, const double *qdd_des, const double *pi0,
                                    const double *lambda, const double *kd, double *tau)
 {
-    double s[N] = {0.0}, c[N] = {0.0}, v0[N], a0[N], sigma[N], Y[N * P], t_tau[N];
-    int i, k;
+    double s[N] = {0.0}, c[N] = {0.0};
     if (!all_finite(q, N)) {
         return -1;
     }
@@ -797,18 +873,790 @@ int paper_arm_computed_torque_step(const double *q, const double *qd, const doub
     s[1] = sin(q[1]);
     c[2] = cos(q[2]);
     s[2] = sin(q[2]);
-    reference_terms(q, qd, q_des, qd_des, qdd_des, lambda, v0, a0, sigma);
-    kernel_regressor(s, c, q, qd, v0, a0, Y);
-    for (i = 0; i < N; ++i) {
-        double t = 0.0;
-        for (k = 0; k < P; ++k) {
-            t += Y[i * P + k] * pi0[k];
-        }
-        t_tau[i] = t + kd[i] * sigma[i];
-    }
-    if (!all_finite(t_tau, N)) {
+    return computed_torque_law(s, c, NULL, q, qd, q_des, qd_des, qdd_des, pi0, lambda, kd, tau);
+}
+
+/* --- the whole-run simulator ------------------------------------------------------------------ */
+
+/* every array length of a run fits an int */
+#define SIM_MAX_STEPS (INT_MAX / (8 * (N + P)))
+#define SIM_SIGNAL_COUNT 2 /* the most logged signals of a controller (at least 1) */
+
+/* What a run is given. */
+struct sim_run {
+    paper_arm_regressor_fn regressor;
+    const double *ref, *dist, *plant_pi, *lambda, *kd;
+    double friction, friction_speed, dt, error_bound;
+    int steps, hold, decimation;
+};
+
+/* Where a run writes, one row per logged step: the state, the torque, V, the controller's state
+ * and its signals. */
+struct sim_log {
+    double *q, *qd, *tau, *V, *state;
+    double *signal[SIM_SIGNAL_COUNT];
+};
+
+/* sin and cos of the joint angles the regressor, dynamics and mass matrix kernels read */
+static void sim_trig(const double *q, double *s, double *c)
+{
+    c[1] = cos(q[1]);
+    s[1] = sin(q[1]);
+    c[2] = cos(q[2]);
+    s[2] = sin(q[2]);
+}
+
+/* q'' of the plant under tau with the friction loss and the disturbance d (NULL: none) */
+static int sim_plant(const struct sim_run *run, const double *s, const double *c, const double *q,
+                     const double *qd, const double *tau, const double *d, double *qdd)
+{
+    double H[N * N], x[N];
+    int i, err;
+    if (!all_finite(q, N) || !all_finite(qd, N) || !all_finite(tau, N)) {
         return ERR_NOT_FINITE;
     }
-    copy(tau, t_tau, N);
-return OK;
+    kernel_dynamics(s, c, q, qd, run->plant_pi, H, x);
+    for (i = 0; i < N; ++i) {
+        /* without friction the loss term is -0.0, which changes no torque: skip its tanh */
+        double torque = run->friction == 0.0 ? tau[i]
+                                             : tau[i] + -run->friction * fabs(tau[i]) * tanh(qd[i] / run->friction_speed);
+        if (d != NULL) {
+            torque += d[i];
+        }
+        x[i] = torque - x[i];
+    }
+    err = cholesky_solve(H, x);
+    if (err != OK) {
+        return err;
+    }
+    if (!all_finite(x, N)) {
+        return ERR_NOT_FINITE;
+    }
+    copy(qdd, x, N);
+    return OK;
+}
+
+/* V = 1/2 sigma^T H sigma + e^T Lambda K_D e at x and reference row r, H at the plant's
+ * parameters (the controller adds its own term) */
+static double sim_lyapunov(const struct sim_run *run, const double *s, const double *c, const double *x,
+                           const double *r)
+{
+    double H[N * N], e[N], sigma[N], V = 0.0, W = 0.0;
+    int i, j;
+    kernel_mass_matrix(s, c, x, run->plant_pi, H);
+    for (i = 0; i < N; ++i) {
+        e[i] = r[i] - x[i];
+        sigma[i] = (r[N + i] + run->lambda[i] * e[i]) - x[N + i];
+    }
+    for (i = 0; i < N; ++i) {
+        double t = 0.0;
+        for (j = 0; j < N; ++j) {
+            t += H[i * N + j] * sigma[j];
+        }
+        V += sigma[i] * t;
+        W += e[i] * (run->lambda[i] * run->kd[i] * e[i]);
+    }
+    return 0.5 * V + W;
+}
+
+/* OK while x (nx entries) is finite and q within the error bound of the reference row r */
+static int sim_check(const struct sim_run *run, const double *x, int nx, const double *r)
+{
+    int i;
+    if (!all_finite(x, nx)) {
+        return ERR_NOT_FINITE;
+    }
+    for (i = 0; i < N; ++i) {
+        if (fabs(r[i] - x[i]) > run->error_bound) {
+            return ERR_DIVERGED;
+        }
+    }
+    return OK;
+}
+
+struct adaptive_gains {
+    const double *lambda, *kd, *kpi, *pi_lo, *pi_hi;
+};
+
+static int adaptive_sim_law(const struct adaptive_gains *g, paper_arm_regressor_fn regressor, const double *s,
+                            const double *c, const double *q, const double *qd, const double *r,
+                            const double *x, double *tau, double *rate, double *signals)
+{
+    (void)signals;
+    return adaptive_law(s, c, regressor, q, qd, r, r + N, r + 2 * N, x, g->lambda, g->kd, g->kpi, g->pi_lo,
+                        g->pi_hi, tau, rate);
+}
+
+/* 1/2 (pi_hat - pi)^T K_pi (pi_hat - pi) */
+static double adaptive_sim_energy(const struct adaptive_gains *g, const double *x, const double *plant_pi)
+{
+    double V = 0.0;
+    int k;
+    for (k = 0; k < P; ++k) {
+        const double d = x[k] - plant_pi[k];
+        V += d * (g->kpi[k] * d);
+    }
+    return 0.5 * V;
+}
+
+/* back into the box [pi_lo, pi_hi], where the projected flow stops the estimate */
+static void adaptive_sim_project(const struct adaptive_gains *g, double *x)
+{
+    int k;
+    for (k = 0; g->pi_lo != NULL && k < P; ++k) {
+        x[k] = fmin(fmax(x[k], g->pi_lo[k]), g->pi_hi[k]);
+    }
+}
+
+
+/* dx = (q', q'', the state's rate) of the adaptive loop at the stage state x, grid row j; the torque
+ * and the rate are the held ones, or the law's at x when held_tau is NULL */
+static int adaptive_sim_rate(const struct adaptive_gains *g, const struct sim_run *run, const double *x, int j,
+                           const double *held_tau, const double *held_rate, double *dx)
+{
+    double s[N] = {0.0}, c[N] = {0.0}, tau[N], rate[P], sig[1];
+    const double *t = held_tau, *r = held_rate;
+    int err;
+    sim_trig(x, s, c);
+    if (held_tau == NULL) {
+        err = adaptive_sim_law(g, run->regressor, s, c, x, x + N, run->ref + 3 * N * j, x + 2 * N, tau, rate, sig);
+        if (err != OK) {
+            return err;
+        }
+        t = tau;
+        r = rate;
+    }
+    err = sim_plant(run, s, c, x, x + N, t, run->dist != NULL ? run->dist + N * j : NULL, dx + N);
+    if (err != OK) {
+        return err;
+    }
+    copy(dx, x + N, N);
+    copy(dx + 2 * N, r, P);
+    return OK;
+}
+
+/* The adaptive run from x: at step k the law is evaluated at x_k (sampled and held every `hold`
+ * steps when hold > 1), logged row k written, and one RK4 step taken to x_{k+1}, which is then put
+ * back where the law's flow keeps it and checked. */
+static int adaptive_sim_loop(const struct adaptive_gains *g, const struct sim_run *run, double *x,
+                           const struct sim_log *log, int *stopped_at)
+{
+    const double dt = run->dt;
+    double s[N] = {0.0}, c[N] = {0.0}, xs[2 * N + P], k1[2 * N + P], k2[2 * N + P];
+    double k3[2 * N + P], k4[2 * N + P], tau[N] = {0.0}, rate[P] = {0.0}, sig[1] = {0.0};
+    double held_tau[N] = {0.0}, held_rate[P] = {0.0};
+    const double *tau0 = tau, *rate0 = rate;
+    int k, i, err;
+    for (k = 0;; ++k) {
+        const int j = 2 * k, sampled = run->hold > 1, row = k / run->decimation;
+        const int logged = k % run->decimation == 0, sample = sampled && k % run->hold == 0 && k < run->steps;
+        const double *r = run->ref + 3 * N * j;
+        *stopped_at = k;
+        sim_trig(x, s, c);
+        if (!sampled || sample || logged) {
+            err = adaptive_sim_law(g, run->regressor, s, c, x, x + N, r, x + 2 * N, tau, rate, sig);
+            if (err != OK) {
+                return err;
+            }
+        }
+        if (sample) {
+            copy(held_tau, tau, N);
+            copy(held_rate, rate, P);
+        }
+        if (sampled) {
+            tau0 = held_tau;
+            rate0 = held_rate;
+        }
+        if (logged) {
+            copy(log->q + N * row, x, N);
+            copy(log->qd + N * row, x + N, N);
+            copy(log->tau + N * row, tau0, N);
+            log->V[row] = sim_lyapunov(run, s, c, x, r) + adaptive_sim_energy(g, x + 2 * N, run->plant_pi);
+            copy(log->state + P * row, x + 2 * N, P);
+        }
+        if (k == run->steps) {
+            return OK;
+        }
+        *stopped_at = k + 1;
+        err = sim_plant(run, s, c, x, x + N, tau0, run->dist != NULL ? run->dist + N * j : NULL, k1 + N);
+        if (err != OK) {
+            return err;
+        }
+        copy(k1, x + N, N);
+        copy(k1 + 2 * N, rate0, P);
+        for (i = 0; i < 2 * N + P; ++i) {
+            xs[i] = x[i] + dt / 2.0 * k1[i];
+        }
+        err = adaptive_sim_rate(g, run, xs, j + 1, sampled ? held_tau : NULL, held_rate, k2);
+        for (i = 0; err == OK && i < 2 * N + P; ++i) {
+            xs[i] = x[i] + dt / 2.0 * k2[i];
+        }
+        err = err != OK ? err : adaptive_sim_rate(g, run, xs, j + 1, sampled ? held_tau : NULL, held_rate, k3);
+        for (i = 0; err == OK && i < 2 * N + P; ++i) {
+            xs[i] = x[i] + dt * k3[i];
+        }
+        err = err != OK ? err : adaptive_sim_rate(g, run, xs, j + 2, sampled ? held_tau : NULL, held_rate, k4);
+        if (err != OK) {
+            return err;
+        }
+        for (i = 0; i < 2 * N + P; ++i) {
+            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        adaptive_sim_project(g, x + 2 * N);
+err = sim_check(run, x, 2 * N + P, r + 6 * N);
+        if (err != OK) {
+            return err;
+        }
+    }
+}
+
+
+int paper_arm_simulate_adaptive(const double *q0, const double *qd0, const double *pi_hat,
+                                const double *lambda, const double *kd, const double *kpi,
+                                const double *pi_lo, const double *pi_hi,
+                                paper_arm_regressor_fn regressor, const double *ref,
+                                const double *dist, const double *plant_pi, double friction,
+                                double friction_speed, double dt, int steps, int hold,
+                                int decimation, double error_bound, double *log_q, double *log_qd,
+                                double *log_tau, double *log_V, double *log_pi_hat, double *q_stop,
+                                int *stopped_at)
+{
+    struct sim_run run;
+    struct sim_log log;
+    double x[2 * N + P];
+    int err;
+    struct adaptive_gains g;
+    int k;
+    if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
+        return -16;
+    }
+    if (!(hold >= 1)) {
+        return -17;
+    }
+    if (!(decimation >= 1)) {
+        return -18;
+    }
+    if (!(isfinite(dt) && dt > 0.0)) {
+        return -15;
+    }
+    if (!(friction >= 0.0 && friction <= 1.0)) {
+        return -13;
+    }
+    if (!(isfinite(friction_speed) && friction_speed > 0.0)) {
+        return -14;
+    }
+    if (!(error_bound > 0.0)) {
+        return -19;
+    }
+    if (!all_finite(q0, N)) {
+        return -1;
+    }
+    if (!all_finite(qd0, N)) {
+        return -2;
+    }
+    if (!all_finite(pi_hat, P)) {
+        return -3;
+    }
+    if (!all_finite(lambda, N)) {
+        return -4;
+    }
+    if (!all_finite(kd, N)) {
+        return -5;
+    }
+    if (!all_finite(kpi, P)) {
+        return -6;
+    }
+    if (pi_lo != NULL && !all_finite(pi_lo, P)) {
+        return -7;
+    }
+    if (pi_hi != NULL && !all_finite(pi_hi, P)) {
+        return -8;
+    }
+    if (!all_finite(ref, (2 * steps + 1) * 3 * N)) {
+        return -10;
+    }
+    if (dist != NULL && !all_finite(dist, (2 * steps + 1) * N)) {
+        return -11;
+    }
+    if (!all_finite(plant_pi, P)) {
+        return -12;
+    }
+    for (k = 0; k < P; ++k) {
+        if (!(kpi[k] > 0.0)) {
+            return -6;
+        }
+    }
+    if ((pi_lo == NULL) != (pi_hi == NULL)) {
+        return pi_lo == NULL ? -7 : -8;
+    }
+    for (k = 0; pi_lo != NULL && k < P; ++k) {
+        if (!(pi_lo[k] <= pi_hi[k])) {
+            return -8;
+        }
+    }
+    g.lambda = lambda;
+    g.kd = kd;
+    g.kpi = kpi;
+    g.pi_lo = pi_lo;
+    g.pi_hi = pi_hi;
+run.regressor = regressor;
+    run.ref = ref;
+    run.dist = dist;
+    run.plant_pi = plant_pi;
+    run.lambda = lambda;
+    run.kd = kd;
+    run.friction = friction;
+    run.friction_speed = friction_speed;
+    run.dt = dt;
+    run.error_bound = error_bound;
+    run.steps = steps;
+    run.hold = hold;
+    run.decimation = decimation;
+    log.q = log_q;
+    log.qd = log_qd;
+    log.tau = log_tau;
+    log.V = log_V;
+    log.state = log_pi_hat;
+    copy(x, q0, N);
+    copy(x + N, qd0, N);
+    copy(x + 2 * N, pi_hat, P);
+    err = adaptive_sim_loop(&g, &run, x, &log, stopped_at);
+    if (err == ERR_DIVERGED) {
+        copy(q_stop, x, N);
+    }
+    return err;
+}
+
+struct robust_gains {
+    const double *pi0, *rho, *eps, *lambda, *kd;
+    int norm_bound;
+};
+
+static int robust_sim_law(const struct robust_gains *g, paper_arm_regressor_fn regressor, const double *s,
+                          const double *c, const double *q, const double *qd, const double *r, const double *x,
+                          double *tau, double *rate, double *signals)
+{
+    (void)x;
+    (void)rate;
+    return robust_law(s, c, regressor, q, qd, r, r + N, r + 2 * N, g->pi0, g->rho, g->eps, g->lambda, g->kd,
+                      g->norm_bound, tau, signals + P, signals);
+}
+
+
+/* dx = (q', q'', the state's rate) of the robust loop at the stage state x, grid row j; the torque
+ * and the rate are the held ones, or the law's at x when held_tau is NULL */
+static int robust_sim_rate(const struct robust_gains *g, const struct sim_run *run, const double *x, int j,
+                         const double *held_tau, const double *held_rate, double *dx)
+{
+    double s[N] = {0.0}, c[N] = {0.0}, tau[N], rate[1], sig[P + P];
+    const double *t = held_tau, *r = held_rate;
+    int err;
+    sim_trig(x, s, c);
+    if (held_tau == NULL) {
+        err = robust_sim_law(g, run->regressor, s, c, x, x + N, run->ref + 3 * N * j, x + 2 * N, tau, rate, sig);
+        if (err != OK) {
+            return err;
+        }
+        t = tau;
+        r = rate;
+    }
+    err = sim_plant(run, s, c, x, x + N, t, run->dist != NULL ? run->dist + N * j : NULL, dx + N);
+    if (err != OK) {
+        return err;
+    }
+    copy(dx, x + N, N);
+    copy(dx + 2 * N, r, 0);
+    return OK;
+}
+
+/* The robust run from x: at step k the law is evaluated at x_k (sampled and held every `hold`
+ * steps when hold > 1), logged row k written, and one RK4 step taken to x_{k+1}, which is then put
+ * back where the law's flow keeps it and checked. */
+static int robust_sim_loop(const struct robust_gains *g, const struct sim_run *run, double *x,
+                         const struct sim_log *log, int *stopped_at)
+{
+    const double dt = run->dt;
+    double s[N] = {0.0}, c[N] = {0.0}, xs[2 * N + 0], k1[2 * N + 0], k2[2 * N + 0];
+    double k3[2 * N + 0], k4[2 * N + 0], tau[N] = {0.0}, rate[1] = {0.0}, sig[P + P] = {0.0};
+    double held_tau[N] = {0.0}, held_rate[1] = {0.0};
+    const double *tau0 = tau, *rate0 = rate;
+    int k, i, err;
+    for (k = 0;; ++k) {
+        const int j = 2 * k, sampled = run->hold > 1, row = k / run->decimation;
+        const int logged = k % run->decimation == 0, sample = sampled && k % run->hold == 0 && k < run->steps;
+        const double *r = run->ref + 3 * N * j;
+        *stopped_at = k;
+        sim_trig(x, s, c);
+        if (!sampled || sample || logged) {
+            err = robust_sim_law(g, run->regressor, s, c, x, x + N, r, x + 2 * N, tau, rate, sig);
+            if (err != OK) {
+                return err;
+            }
+        }
+        if (sample) {
+            copy(held_tau, tau, N);
+            copy(held_rate, rate, 0);
+        }
+        if (sampled) {
+            tau0 = held_tau;
+            rate0 = held_rate;
+        }
+        if (logged) {
+            copy(log->q + N * row, x, N);
+            copy(log->qd + N * row, x + N, N);
+            copy(log->tau + N * row, tau0, N);
+            log->V[row] = sim_lyapunov(run, s, c, x, r);
+            copy(log->signal[0] + P * row, sig + 0, P);
+            copy(log->signal[1] + P * row, sig + P, P);
+        }
+        if (k == run->steps) {
+            return OK;
+        }
+        *stopped_at = k + 1;
+        err = sim_plant(run, s, c, x, x + N, tau0, run->dist != NULL ? run->dist + N * j : NULL, k1 + N);
+        if (err != OK) {
+            return err;
+        }
+        copy(k1, x + N, N);
+        copy(k1 + 2 * N, rate0, 0);
+        for (i = 0; i < 2 * N + 0; ++i) {
+            xs[i] = x[i] + dt / 2.0 * k1[i];
+        }
+        err = robust_sim_rate(g, run, xs, j + 1, sampled ? held_tau : NULL, held_rate, k2);
+        for (i = 0; err == OK && i < 2 * N + 0; ++i) {
+            xs[i] = x[i] + dt / 2.0 * k2[i];
+        }
+        err = err != OK ? err : robust_sim_rate(g, run, xs, j + 1, sampled ? held_tau : NULL, held_rate, k3);
+        for (i = 0; err == OK && i < 2 * N + 0; ++i) {
+            xs[i] = x[i] + dt * k3[i];
+        }
+        err = err != OK ? err : robust_sim_rate(g, run, xs, j + 2, sampled ? held_tau : NULL, held_rate, k4);
+        if (err != OK) {
+            return err;
+        }
+        for (i = 0; i < 2 * N + 0; ++i) {
+            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+err = sim_check(run, x, 2 * N + 0, r + 6 * N);
+        if (err != OK) {
+            return err;
+        }
+    }
+}
+
+
+int paper_arm_simulate_robust(const double *q0, const double *qd0, const double *pi0,
+                              const double *rho, const double *eps, const double *lambda,
+                              const double *kd, int norm_bound, paper_arm_regressor_fn regressor,
+                              const double *ref, const double *dist, const double *plant_pi,
+                              double friction, double friction_speed, double dt, int steps,
+                              int hold, int decimation, double error_bound, double *log_q,
+                              double *log_qd, double *log_tau, double *log_V, double *log_w,
+                              double *log_u, double *q_stop, int *stopped_at)
+{
+    struct sim_run run;
+    struct sim_log log;
+    double x[2 * N + 0];
+    int err;
+    struct robust_gains g;
+    int k;
+    if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
+        return -16;
+    }
+    if (!(hold >= 1)) {
+        return -17;
+    }
+    if (!(decimation >= 1)) {
+        return -18;
+    }
+    if (!(isfinite(dt) && dt > 0.0)) {
+        return -15;
+    }
+    if (!(friction >= 0.0 && friction <= 1.0)) {
+        return -13;
+    }
+    if (!(isfinite(friction_speed) && friction_speed > 0.0)) {
+        return -14;
+    }
+    if (!(error_bound > 0.0)) {
+        return -19;
+    }
+    if (!all_finite(q0, N)) {
+        return -1;
+    }
+    if (!all_finite(qd0, N)) {
+        return -2;
+    }
+    if (!all_finite(pi0, P)) {
+        return -3;
+    }
+    if (!all_finite(rho, P)) {
+        return -4;
+    }
+    if (!all_finite(eps, P)) {
+        return -5;
+    }
+    if (!all_finite(lambda, N)) {
+        return -6;
+    }
+    if (!all_finite(kd, N)) {
+        return -7;
+    }
+    if (!all_finite(ref, (2 * steps + 1) * 3 * N)) {
+        return -10;
+    }
+    if (dist != NULL && !all_finite(dist, (2 * steps + 1) * N)) {
+        return -11;
+    }
+    if (!all_finite(plant_pi, P)) {
+        return -12;
+    }
+    for (k = 0; k < P; ++k) {
+        if (!(rho[k] >= 0.0)) {
+            return -4;
+        }
+    }
+    for (k = 0; k < P; ++k) {
+        if (!(eps[k] > 0.0)) {
+            return -5;
+        }
+    }
+    g.pi0 = pi0;
+    g.rho = rho;
+    g.eps = eps;
+    g.lambda = lambda;
+    g.kd = kd;
+    g.norm_bound = norm_bound;
+run.regressor = regressor;
+    run.ref = ref;
+    run.dist = dist;
+    run.plant_pi = plant_pi;
+    run.lambda = lambda;
+    run.kd = kd;
+    run.friction = friction;
+    run.friction_speed = friction_speed;
+    run.dt = dt;
+    run.error_bound = error_bound;
+    run.steps = steps;
+    run.hold = hold;
+    run.decimation = decimation;
+    log.q = log_q;
+    log.qd = log_qd;
+    log.tau = log_tau;
+    log.V = log_V;
+    log.state = NULL;
+    log.signal[0] = log_w;
+    log.signal[1] = log_u;
+    copy(x, q0, N);
+    copy(x + N, qd0, N);
+    err = robust_sim_loop(&g, &run, x, &log, stopped_at);
+    if (err == ERR_DIVERGED) {
+        copy(q_stop, x, N);
+    }
+    return err;
+}
+
+struct computed_torque_gains {
+    const double *pi0, *lambda, *kd;
+};
+
+static int computed_torque_sim_law(const struct computed_torque_gains *g, paper_arm_regressor_fn regressor,
+                                   const double *s, const double *c, const double *q, const double *qd,
+                                   const double *r, const double *x, double *tau, double *rate,
+                                   double *signals)
+{
+    (void)x;
+    (void)rate;
+    (void)signals;
+    return computed_torque_law(s, c, regressor, q, qd, r, r + N, r + 2 * N, g->pi0, g->lambda, g->kd, tau);
+}
+
+
+/* dx = (q', q'', the state's rate) of the computed_torque loop at the stage state x, grid row j; the torque
+ * and the rate are the held ones, or the law's at x when held_tau is NULL */
+static int computed_torque_sim_rate(const struct computed_torque_gains *g, const struct sim_run *run, const double *x, int j,
+                                  const double *held_tau, const double *held_rate, double *dx)
+{
+    double s[N] = {0.0}, c[N] = {0.0}, tau[N], rate[1], sig[1];
+    const double *t = held_tau, *r = held_rate;
+    int err;
+    sim_trig(x, s, c);
+    if (held_tau == NULL) {
+        err = computed_torque_sim_law(g, run->regressor, s, c, x, x + N, run->ref + 3 * N * j, x + 2 * N, tau, rate, sig);
+        if (err != OK) {
+            return err;
+        }
+        t = tau;
+        r = rate;
+    }
+    err = sim_plant(run, s, c, x, x + N, t, run->dist != NULL ? run->dist + N * j : NULL, dx + N);
+    if (err != OK) {
+        return err;
+    }
+    copy(dx, x + N, N);
+    copy(dx + 2 * N, r, 0);
+    return OK;
+}
+
+/* The computed_torque run from x: at step k the law is evaluated at x_k (sampled and held every `hold`
+ * steps when hold > 1), logged row k written, and one RK4 step taken to x_{k+1}, which is then put
+ * back where the law's flow keeps it and checked. */
+static int computed_torque_sim_loop(const struct computed_torque_gains *g, const struct sim_run *run, double *x,
+                                  const struct sim_log *log, int *stopped_at)
+{
+    const double dt = run->dt;
+    double s[N] = {0.0}, c[N] = {0.0}, xs[2 * N + 0], k1[2 * N + 0], k2[2 * N + 0];
+    double k3[2 * N + 0], k4[2 * N + 0], tau[N] = {0.0}, rate[1] = {0.0}, sig[1] = {0.0};
+    double held_tau[N] = {0.0}, held_rate[1] = {0.0};
+    const double *tau0 = tau, *rate0 = rate;
+    int k, i, err;
+    for (k = 0;; ++k) {
+        const int j = 2 * k, sampled = run->hold > 1, row = k / run->decimation;
+        const int logged = k % run->decimation == 0, sample = sampled && k % run->hold == 0 && k < run->steps;
+        const double *r = run->ref + 3 * N * j;
+        *stopped_at = k;
+        sim_trig(x, s, c);
+        if (!sampled || sample || logged) {
+            err = computed_torque_sim_law(g, run->regressor, s, c, x, x + N, r, x + 2 * N, tau, rate, sig);
+            if (err != OK) {
+                return err;
+            }
+        }
+        if (sample) {
+            copy(held_tau, tau, N);
+            copy(held_rate, rate, 0);
+        }
+        if (sampled) {
+            tau0 = held_tau;
+            rate0 = held_rate;
+        }
+        if (logged) {
+            copy(log->q + N * row, x, N);
+            copy(log->qd + N * row, x + N, N);
+            copy(log->tau + N * row, tau0, N);
+            log->V[row] = sim_lyapunov(run, s, c, x, r);
+        }
+        if (k == run->steps) {
+            return OK;
+        }
+        *stopped_at = k + 1;
+        err = sim_plant(run, s, c, x, x + N, tau0, run->dist != NULL ? run->dist + N * j : NULL, k1 + N);
+        if (err != OK) {
+            return err;
+        }
+        copy(k1, x + N, N);
+        copy(k1 + 2 * N, rate0, 0);
+        for (i = 0; i < 2 * N + 0; ++i) {
+            xs[i] = x[i] + dt / 2.0 * k1[i];
+        }
+        err = computed_torque_sim_rate(g, run, xs, j + 1, sampled ? held_tau : NULL, held_rate, k2);
+        for (i = 0; err == OK && i < 2 * N + 0; ++i) {
+            xs[i] = x[i] + dt / 2.0 * k2[i];
+        }
+        err = err != OK ? err : computed_torque_sim_rate(g, run, xs, j + 1, sampled ? held_tau : NULL, held_rate, k3);
+        for (i = 0; err == OK && i < 2 * N + 0; ++i) {
+            xs[i] = x[i] + dt * k3[i];
+        }
+        err = err != OK ? err : computed_torque_sim_rate(g, run, xs, j + 2, sampled ? held_tau : NULL, held_rate, k4);
+        if (err != OK) {
+            return err;
+        }
+        for (i = 0; i < 2 * N + 0; ++i) {
+            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+err = sim_check(run, x, 2 * N + 0, r + 6 * N);
+        if (err != OK) {
+            return err;
+        }
+    }
+}
+
+
+int paper_arm_simulate_computed_torque(const double *q0, const double *qd0, const double *pi0,
+                                       const double *lambda, const double *kd,
+                                       paper_arm_regressor_fn regressor, const double *ref,
+                                       const double *dist, const double *plant_pi, double friction,
+                                       double friction_speed, double dt, int steps, int hold,
+                                       int decimation, double error_bound, double *log_q,
+                                       double *log_qd, double *log_tau, double *log_V,
+                                       double *q_stop, int *stopped_at)
+{
+    struct sim_run run;
+    struct sim_log log;
+    double x[2 * N + 0];
+    int err;
+    struct computed_torque_gains g;
+    if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
+        return -13;
+    }
+    if (!(hold >= 1)) {
+        return -14;
+    }
+    if (!(decimation >= 1)) {
+        return -15;
+    }
+    if (!(isfinite(dt) && dt > 0.0)) {
+        return -12;
+    }
+    if (!(friction >= 0.0 && friction <= 1.0)) {
+        return -10;
+    }
+    if (!(isfinite(friction_speed) && friction_speed > 0.0)) {
+        return -11;
+    }
+    if (!(error_bound > 0.0)) {
+        return -16;
+    }
+    if (!all_finite(q0, N)) {
+        return -1;
+    }
+    if (!all_finite(qd0, N)) {
+        return -2;
+    }
+    if (!all_finite(pi0, P)) {
+        return -3;
+    }
+    if (!all_finite(lambda, N)) {
+        return -4;
+    }
+    if (!all_finite(kd, N)) {
+        return -5;
+    }
+    if (!all_finite(ref, (2 * steps + 1) * 3 * N)) {
+        return -7;
+    }
+    if (dist != NULL && !all_finite(dist, (2 * steps + 1) * N)) {
+        return -8;
+    }
+    if (!all_finite(plant_pi, P)) {
+        return -9;
+    }
+    g.pi0 = pi0;
+    g.lambda = lambda;
+    g.kd = kd;
+run.regressor = regressor;
+    run.ref = ref;
+    run.dist = dist;
+    run.plant_pi = plant_pi;
+    run.lambda = lambda;
+    run.kd = kd;
+    run.friction = friction;
+    run.friction_speed = friction_speed;
+    run.dt = dt;
+    run.error_bound = error_bound;
+    run.steps = steps;
+    run.hold = hold;
+    run.decimation = decimation;
+    log.q = log_q;
+    log.qd = log_qd;
+    log.tau = log_tau;
+    log.V = log_V;
+    log.state = NULL;
+    copy(x, q0, N);
+    copy(x + N, qd0, N);
+    err = computed_torque_sim_loop(&g, &run, x, &log, stopped_at);
+    if (err == ERR_DIVERGED) {
+        copy(q_stop, x, N);
+    }
+    return err;
 }

@@ -34,12 +34,18 @@ extern "C" {
 #define PLANAR_2LINK_ERR_SINGULAR (-100)
 /* the inputs are finite but a result is not (e.g. an overflow at huge rates) */
 #define PLANAR_2LINK_ERR_NOT_FINITE (-101)
+/* a simulation: some |e_i| exceeded the error bound */
+#define PLANAR_2LINK_ERR_DIVERGED (-103)
 
 /* pi = (theta1, theta2, theta3, theta4, theta5) */
 extern const char *const planar_2link_param_names[PLANAR_2LINK_N_PARAMS];
 /* the description's parameter sets: nominal */
 extern const char *const planar_2link_param_set_names[PLANAR_2LINK_N_PARAM_SETS];
 extern const double planar_2link_param_sets[PLANAR_2LINK_N_PARAM_SETS][PLANAR_2LINK_N_PARAMS];
+
+/* a function with the signature of planar_2link_regressor */
+typedef int (*planar_2link_regressor_fn)(const double *q, const double *qd, const double *v, const double *a,
+                           double *Y);
 
 /*
  * planar_2link_mass_matrix: H(q) for parameters pi.
@@ -210,6 +216,239 @@ int planar_2link_computed_torque_step(const double *q, const double *qd, const d
                                       const double *qd_des, const double *qdd_des,
                                       const double *pi0, const double *lambda, const double *kd,
                                       double *tau);
+
+/*
+ * planar_2link_simulate_adaptive: A whole run of the adaptive (Eqs. 11-21) law: RK4 of the
+ *   plant with the controller, the disturbances and the sampled
+ *   control of coopgen.sim.simulate, logged at every
+ *   decimation-th step.
+ *   1  q0             in  [N]
+ *        joint positions at t = 0 [rad or m]
+ *   2  qd0            in  [N]
+ *        joint rates at t = 0 [rad/s or m/s]
+ *   3  pi_hat         in  [P]
+ *        current parameter estimate, at t = 0 [units of pi]
+ *   4  lambda         in  [N]
+ *        diagonal of Lambda [1/s]
+ *   5  kd             in  [N]
+ *        diagonal of K_D [N m s/rad]
+ *   6  kpi            in  [P]
+ *        diagonal of K_pi, each > 0 [(units of Y^T sigma) s / (units of pi)]
+ *   7  pi_lo          in  [P]
+ *        lower corner of the projection box, or NULL [units of pi]
+ *   8  pi_hi          in  [P]
+ *        upper corner of the projection box, or NULL [units of pi]
+ *   9  regressor      in  function
+ *        the controller's Y(q, q', v, a): a function with the signature of planar_2link_regressor
+ *        (e.g. planar_2link_printed_regressor); NULL: the system's own
+ *   10 ref            in  [(2 * steps + 1) * 3 * N]
+ *        the reference at t_j = j dt / 2, j = 0 .. 2 steps: row j is (q_des, qd_des, qdd_des)
+ *        [rad, rad/s, rad/s^2]
+ *   11 dist           in  [(2 * steps + 1) * N]
+ *        torque disturbance at the joints at the same times, or NULL [N m]
+ *   12 plant_pi       in  [P]
+ *        the plant's (true) parameters [SI (kg, kg m, kg m^2)]
+ *   13 friction       in  double
+ *        joint friction: the fraction of |tau_i| lost against the motion, 0..1 [1]
+ *   14 friction_speed in  double
+ *        v_s of the friction's tanh(q'_i / v_s), > 0 [rad/s]
+ *   15 dt             in  double
+ *        the RK4 step, > 0 [s]
+ *   16 steps          in  int
+ *        number of RK4 steps, >= 1
+ *   17 hold           in  int
+ *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *   18 decimation     in  int
+ *        the log keeps every decimation-th step, >= 1
+ *   19 error_bound    in  double
+ *        the run stops when some |e_i| exceeds this, > 0 (INFINITY: never) [rad]
+ *   20 log_q          out [(steps / decimation + 1) * N]
+ *        joint positions at the logged steps [rad or m]
+ *   21 log_qd         out [(steps / decimation + 1) * N]
+ *        joint rates at the logged steps [rad/s or m/s]
+ *   22 log_tau        out [(steps / decimation + 1) * N]
+ *        the controller's torque applied from each logged step [N m or N]
+ *   23 log_V          out [(steps / decimation + 1)]
+ *        the controller's Lyapunov function at the logged steps [J]
+ *   24 log_pi_hat     out [(steps / decimation + 1) * P]
+ *        estimate at the logged steps [units of pi]
+ *   25 q_stop         out [N]
+ *        joint positions of the first state that broke the error bound [rad or m]
+ *   26 stopped_at     out int *
+ *        steps when the run completed, else the step of the first state it could not continue
+ *        from (the log holds the steps before it)
+ *   A row of the log is one logged step k = 0, decimation, 2 decimation, ... <= steps: the state
+ *   x_k, the torque applied over [t_k, t_k + dt), V and the law's signals at x_k. Returns
+ *   PLANAR_2LINK_OK when the run completed (stopped_at = steps); else the run stopped and the log
+ *   holds the steps before stopped_at: PLANAR_2LINK_ERR_DIVERGED (q_stop: that state's q),
+ *   PLANAR_2LINK_ERR_NOT_FINITE (the state or a result turned non-finite), PLANAR_2LINK_ERR_SINGULAR
+ *   (H(q) of the plant not positive definite).
+ *   A negative -k names invalid argument k (nothing is written). Nothing allocates.
+ * Operations (sympy), per RK4 stage: 4 sin/cos calls (once per call); regressor: 12 mul, 7 add; dynamics: 16 mul, 7
+ *   add; mass_matrix: 2 add, 2 mul
+ */
+int planar_2link_simulate_adaptive(const double *q0, const double *qd0, const double *pi_hat,
+                                   const double *lambda, const double *kd, const double *kpi,
+                                   const double *pi_lo, const double *pi_hi,
+                                   planar_2link_regressor_fn regressor, const double *ref,
+                                   const double *dist, const double *plant_pi, double friction,
+                                   double friction_speed, double dt, int steps, int hold,
+                                   int decimation, double error_bound, double *log_q,
+                                   double *log_qd, double *log_tau, double *log_V,
+                                   double *log_pi_hat, double *q_stop, int *stopped_at);
+
+/*
+ * planar_2link_simulate_robust: A whole run of the robust (Eqs. 23-30) law: RK4 of the plant
+ *   with the controller, the disturbances and the sampled control
+ *   of coopgen.sim.simulate, logged at every decimation-th step.
+ *   1  q0             in  [N]
+ *        joint positions at t = 0 [rad or m]
+ *   2  qd0            in  [N]
+ *        joint rates at t = 0 [rad/s or m/s]
+ *   3  pi0            in  [P]
+ *        nominal parameters [units of pi]
+ *   4  rho            in  [P]
+ *        bounds |pi - pi0| <= rho, each >= 0 [units of pi]
+ *   5  eps            in  [P]
+ *        boundary-layer widths, each > 0 (norm_bound uses eps[0]) [units of Y^T sigma]
+ *   6  lambda         in  [N]
+ *        diagonal of Lambda [1/s]
+ *   7  kd             in  [N]
+ *        diagonal of K_D [N m s/rad]
+ *   8  norm_bound     in  int
+ *        0: per-parameter law (Eq. 30); nonzero: norm bound (Eq. 27)
+ *   9  regressor      in  function
+ *        the controller's Y(q, q', v, a): a function with the signature of planar_2link_regressor
+ *        (e.g. planar_2link_printed_regressor); NULL: the system's own
+ *   10 ref            in  [(2 * steps + 1) * 3 * N]
+ *        the reference at t_j = j dt / 2, j = 0 .. 2 steps: row j is (q_des, qd_des, qdd_des)
+ *        [rad, rad/s, rad/s^2]
+ *   11 dist           in  [(2 * steps + 1) * N]
+ *        torque disturbance at the joints at the same times, or NULL [N m]
+ *   12 plant_pi       in  [P]
+ *        the plant's (true) parameters [SI (kg, kg m, kg m^2)]
+ *   13 friction       in  double
+ *        joint friction: the fraction of |tau_i| lost against the motion, 0..1 [1]
+ *   14 friction_speed in  double
+ *        v_s of the friction's tanh(q'_i / v_s), > 0 [rad/s]
+ *   15 dt             in  double
+ *        the RK4 step, > 0 [s]
+ *   16 steps          in  int
+ *        number of RK4 steps, >= 1
+ *   17 hold           in  int
+ *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *   18 decimation     in  int
+ *        the log keeps every decimation-th step, >= 1
+ *   19 error_bound    in  double
+ *        the run stops when some |e_i| exceeds this, > 0 (INFINITY: never) [rad]
+ *   20 log_q          out [(steps / decimation + 1) * N]
+ *        joint positions at the logged steps [rad or m]
+ *   21 log_qd         out [(steps / decimation + 1) * N]
+ *        joint rates at the logged steps [rad/s or m/s]
+ *   22 log_tau        out [(steps / decimation + 1) * N]
+ *        the controller's torque applied from each logged step [N m or N]
+ *   23 log_V          out [(steps / decimation + 1)]
+ *        the controller's Lyapunov function at the logged steps [J]
+ *   24 log_w          out [(steps / decimation + 1) * P]
+ *        w = Y^T sigma at the logged steps
+ *   25 log_u          out [(steps / decimation + 1) * P]
+ *        robust correction u at the logged steps [units of pi]
+ *   26 q_stop         out [N]
+ *        joint positions of the first state that broke the error bound [rad or m]
+ *   27 stopped_at     out int *
+ *        steps when the run completed, else the step of the first state it could not continue
+ *        from (the log holds the steps before it)
+ *   A row of the log is one logged step k = 0, decimation, 2 decimation, ... <= steps: the state
+ *   x_k, the torque applied over [t_k, t_k + dt), V and the law's signals at x_k. Returns
+ *   PLANAR_2LINK_OK when the run completed (stopped_at = steps); else the run stopped and the log
+ *   holds the steps before stopped_at: PLANAR_2LINK_ERR_DIVERGED (q_stop: that state's q),
+ *   PLANAR_2LINK_ERR_NOT_FINITE (the state or a result turned non-finite), PLANAR_2LINK_ERR_SINGULAR
+ *   (H(q) of the plant not positive definite).
+ *   A negative -k names invalid argument k (nothing is written). Nothing allocates.
+ * Operations (sympy), per RK4 stage: 4 sin/cos calls (once per call); regressor: 12 mul, 7 add; dynamics: 16 mul, 7
+ *   add; mass_matrix: 2 add, 2 mul
+ */
+int planar_2link_simulate_robust(const double *q0, const double *qd0, const double *pi0,
+                                 const double *rho, const double *eps, const double *lambda,
+                                 const double *kd, int norm_bound,
+                                 planar_2link_regressor_fn regressor, const double *ref,
+                                 const double *dist, const double *plant_pi, double friction,
+                                 double friction_speed, double dt, int steps, int hold,
+                                 int decimation, double error_bound, double *log_q, double *log_qd,
+                                 double *log_tau, double *log_V, double *log_w, double *log_u,
+                                 double *q_stop, int *stopped_at);
+
+/*
+ * planar_2link_simulate_computed_torque: A whole run of the computed torque, fixed parameters
+ *   law: RK4 of the plant with the controller, the
+ *   disturbances and the sampled control of
+ *   coopgen.sim.simulate, logged at every decimation-th
+ *   step.
+ *   1  q0             in  [N]
+ *        joint positions at t = 0 [rad or m]
+ *   2  qd0            in  [N]
+ *        joint rates at t = 0 [rad/s or m/s]
+ *   3  pi0            in  [P]
+ *        the fixed model parameters [units of pi]
+ *   4  lambda         in  [N]
+ *        diagonal of Lambda [1/s]
+ *   5  kd             in  [N]
+ *        diagonal of K_D [N m s/rad]
+ *   6  regressor      in  function
+ *        the controller's Y(q, q', v, a): a function with the signature of planar_2link_regressor
+ *        (e.g. planar_2link_printed_regressor); NULL: the system's own
+ *   7  ref            in  [(2 * steps + 1) * 3 * N]
+ *        the reference at t_j = j dt / 2, j = 0 .. 2 steps: row j is (q_des, qd_des, qdd_des)
+ *        [rad, rad/s, rad/s^2]
+ *   8  dist           in  [(2 * steps + 1) * N]
+ *        torque disturbance at the joints at the same times, or NULL [N m]
+ *   9  plant_pi       in  [P]
+ *        the plant's (true) parameters [SI (kg, kg m, kg m^2)]
+ *   10 friction       in  double
+ *        joint friction: the fraction of |tau_i| lost against the motion, 0..1 [1]
+ *   11 friction_speed in  double
+ *        v_s of the friction's tanh(q'_i / v_s), > 0 [rad/s]
+ *   12 dt             in  double
+ *        the RK4 step, > 0 [s]
+ *   13 steps          in  int
+ *        number of RK4 steps, >= 1
+ *   14 hold           in  int
+ *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *   15 decimation     in  int
+ *        the log keeps every decimation-th step, >= 1
+ *   16 error_bound    in  double
+ *        the run stops when some |e_i| exceeds this, > 0 (INFINITY: never) [rad]
+ *   17 log_q          out [(steps / decimation + 1) * N]
+ *        joint positions at the logged steps [rad or m]
+ *   18 log_qd         out [(steps / decimation + 1) * N]
+ *        joint rates at the logged steps [rad/s or m/s]
+ *   19 log_tau        out [(steps / decimation + 1) * N]
+ *        the controller's torque applied from each logged step [N m or N]
+ *   20 log_V          out [(steps / decimation + 1)]
+ *        the controller's Lyapunov function at the logged steps [J]
+ *   21 q_stop         out [N]
+ *        joint positions of the first state that broke the error bound [rad or m]
+ *   22 stopped_at     out int *
+ *        steps when the run completed, else the step of the first state it could not continue
+ *        from (the log holds the steps before it)
+ *   A row of the log is one logged step k = 0, decimation, 2 decimation, ... <= steps: the state
+ *   x_k, the torque applied over [t_k, t_k + dt), V and the law's signals at x_k. Returns
+ *   PLANAR_2LINK_OK when the run completed (stopped_at = steps); else the run stopped and the log
+ *   holds the steps before stopped_at: PLANAR_2LINK_ERR_DIVERGED (q_stop: that state's q),
+ *   PLANAR_2LINK_ERR_NOT_FINITE (the state or a result turned non-finite), PLANAR_2LINK_ERR_SINGULAR
+ *   (H(q) of the plant not positive definite).
+ *   A negative -k names invalid argument k (nothing is written). Nothing allocates.
+ * Operations (sympy), per RK4 stage: 4 sin/cos calls (once per call); regressor: 12 mul, 7 add; dynamics: 16 mul, 7
+ *   add; mass_matrix: 2 add, 2 mul
+ */
+int planar_2link_simulate_computed_torque(const double *q0, const double *qd0, const double *pi0,
+                                          const double *lambda, const double *kd,
+                                          planar_2link_regressor_fn regressor, const double *ref,
+                                          const double *dist, const double *plant_pi,
+                                          double friction, double friction_speed, double dt,
+                                          int steps, int hold, int decimation, double error_bound,
+                                          double *log_q, double *log_qd, double *log_tau,
+                                          double *log_V, double *q_stop, int *stopped_at);
 
 #ifdef __cplusplus
 }
