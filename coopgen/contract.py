@@ -171,7 +171,6 @@ FUNCTIONS: dict[str, FunctionSpec] = {
             ("W",),
             "W(q) with q_arms' = W q'.",
             kinds=("cooperative",),
-            in_c=False,
         ),
         FunctionSpec(
             "constraint_residual",

@@ -259,6 +259,11 @@ class CBackend:
         callables do this in C; this is the path that names the row that fails)."""
         if name not in self._entries:
             return self.saved_stacked(name, rows, args, stacked)
+        if self.extension is not None and name in FUNCTIONS:
+            kernel = self.extension.kernel(name, (None,) * len(args))
+            out = kernel(*[a if s else np.ravel(a) for a, s in zip(args, stacked)])
+            if out is not None:
+                return out
         out = []
         for k in range(rows):
             try:

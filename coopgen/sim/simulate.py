@@ -210,8 +210,8 @@ def _distribute(model: Model, log: SimulationLog) -> Array | None:
         return None
     steps = len(log.t)
     W = model.backend.call_stacked("constraint_map", steps, [log.q], [True])  # (steps, arm joints, n)
-    WtW = np.einsum("kij,kil->kjl", W, W)
-    return np.einsum("kij,kj->ki", W, np.linalg.solve(WtW, log.tau[:, :, None])[:, :, 0])
+    WtW = np.matmul(W.transpose(0, 2, 1), W)
+    return np.matmul(W, np.linalg.solve(WtW, log.tau[:, :, None]))[:, :, 0]
 
 
 __all__ = ["Disturbances", "SimulationDiverged", "SimulationLog", "reference_times", "simulate"]

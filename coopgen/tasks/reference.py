@@ -35,6 +35,7 @@ DET_J_MIN = 1e-3  # m^3: |det J| of the 3 x 3 tool Jacobian below this counts as
 IK_RESIDUAL_TOL = 1e-9  # m: a continued IK solution farther than this from p(t) is a failure
 
 
+_SMOOTH_STEPS = 2  # Newton steps per sample tried first: enough on a smooth stretch
 _NEWTON_STEPS = 5  # per sample: 2 reach rounding level on a smooth stretch, 5 follow a path up to the
 
 
@@ -81,19 +82,39 @@ def _start(model: Model, p: Array) -> Array:
     return cache[key].copy()
 
 
-def _continuation(model: Model) -> ca.Function:
-    """(q_prev, p) -> q: a few Newton steps on tool(q) = p from the previous sample's solution."""
+def _continuation(model: Model, steps: int) -> ca.Function:
+    """(q_prev, p) -> q: ``steps`` Newton steps on tool(q) = p from the previous sample's solution."""
     cache = _FUNCTIONS.setdefault(model, {})
-    if "ik_step" in cache:
-        return cache["ik_step"]
+    key = f"ik_step_{steps}"
+    if key in cache:
+        return cache[key]
     fk, jac = model.backend.casadi_function("tool_position"), model.backend.casadi_function("tool_jacobian")
     q0, p = ca.SX.sym("q_prev", model.n), ca.SX.sym("p", 3)
     q = q0
-    for _ in range(_NEWTON_STEPS):
+    for _ in range(steps):
         q = q + ca.solve(jac(q), p - fk(q))
     fn = ca.Function("ik_step", [q0, p], [q])
-    cache["ik_step"] = fn
+    cache[key] = fn
     return fn
+
+
+def _joints(model: Model, q_start: Array, p: Array, dp: Array, ddp: Array) -> tuple[Array, ...]:
+    """(q, q', q'', det J, residual) at every sample, computed at the distinct samples only (a
+    path that holds its end point repeats one sample, and so its solution): first with
+    _SMOOTH_STEPS Newton steps per sample, and where some sample then misses the path again with
+    _NEWTON_STEPS."""
+    new = np.ones(len(p), dtype=bool)
+    new[1:] = np.any((p[1:] != p[:-1]) | (dp[1:] != dp[:-1]) | (ddp[1:] != ddp[:-1]), axis=1)
+    first, run = np.flatnonzero(new), np.cumsum(new) - 1  # sample -> its distinct sample
+    samples = [p[first], dp[first], ddp[first]]
+    for steps in (_SMOOTH_STEPS, _NEWTON_STEPS):
+        path = _continuation(model, steps).mapaccum("ik_path", len(first))
+        (q,) = evaluate_columns(path, [q_start, samples[0]])
+        q[0] = q_start
+        qd, qdd, det, residual = evaluate_columns(_differential(model).map(len(first)), [q, *samples])
+        if np.all(residual <= IK_RESIDUAL_TOL):
+            break
+    return q[run], qd[run], qdd[run], det.ravel()[run], residual.ravel()[run]
 
 
 def _differential(model: Model) -> ca.Function:
@@ -147,11 +168,7 @@ def joint_reference(
             p[0],
         ) from None
 
-    m = len(t)
-    (q,) = evaluate_columns(_continuation(model).mapaccum("ik_path", m), [q_start, p])
-    q[0] = q_start
-    qd, qdd, det, residual = evaluate_columns(_differential(model).map(m), [q, p, dp, ddp])
-    det, residual = det.ravel(), residual.ravel()
+    q, qd, qdd, det, residual = _joints(model, q_start, p, dp, ddp)
 
     bad_reach = ~np.isfinite(residual) | (residual > IK_RESIDUAL_TOL)
     bad_det = ~np.isfinite(det) | (np.abs(det) < singular_tol)

@@ -41,9 +41,20 @@ KERNELS_OF = {
     "tool_jacobian": ["tool_jacobian"],
     "tool_jdot_qd": ["tool_jdot_qd"],
     "printed_Y": ["printed_regressor"],  # the paper's appendix regressor, printed from its CasADi form
+    "constraint_map": ["constraint_map"],  # a cooperative system's W(q), printed from its CasADi form
 }
 # Functions whose whole body is one kernel call on their own arguments.
-ONE_KERNEL = ("H", "C", "G", "Y", "tool_position", "tool_jacobian", "tool_jdot_qd", "printed_Y")
+ONE_KERNEL = (
+    "H",
+    "C",
+    "G",
+    "Y",
+    "tool_position",
+    "tool_jacobian",
+    "tool_jdot_qd",
+    "printed_Y",
+    "constraint_map",
+)
 CLOSED_CHAIN = ("H", "C", "G", "Y", "inverse_dynamics", "forward_dynamics")
 # The kernels a simulator's RK4 stage calls (for the sin/cos it needs and its operation count).
 SIMULATION_KERNELS = ["regressor", "dynamics", "mass_matrix"]
@@ -174,6 +185,7 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
         "sha256": sys.source_sha256,
         "form": form,
         "n": sys.n,
+        "m": arm_joints(sys),
         "n_params": len(sys.pi),
         "param_names": list(sys.param_names),
         "param_sets": param_sets,
@@ -218,6 +230,12 @@ def _pointed_functions() -> list[str]:
     """The contract functions that some simulator takes a pointer to."""
     names = {a.function for ctrl in CONTROLLERS.values() for a in ctrl.simulation_args.values() if a.function}
     return sorted(names)
+
+
+def arm_joints(sys: DerivedSystem) -> int:
+    """M: the joints of all arms of a cooperative system (N for one arm)."""
+    arms = sys.extra.get("cooperative", {}).get("arms", [])
+    return sum(int(a["n_joints"]) for a in arms) if arms else sys.n
 
 
 def example_state(sys: DerivedSystem) -> list[float]:
