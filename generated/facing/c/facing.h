@@ -15,7 +15,7 @@ extern "C" {
 
 /*
  * Conventions
- *   N = FACING_N_JOINTS, P = FACING_N_PARAMS.
+ *   N = FACING_N_JOINTS, P = FACING_N_PARAMS, M = FACING_N_ARM_JOINTS.
  *   Every array is double; matrices are row-major (M[i * columns + j]). Inputs are read only,
  *   outputs must not overlap inputs.
  *   Every function returns FACING_OK (0) on success. A negative value -k means that
@@ -26,6 +26,7 @@ extern "C" {
  */
 #define FACING_N_JOINTS 3
 #define FACING_N_PARAMS 12
+#define FACING_N_ARM_JOINTS 6 /* M: the joints of every arm, arm after arm */
 #define FACING_N_PARAM_SETS 4
 #define FACING_GRAVITY 9.81 /* m/s^2, along -z */
 
@@ -144,6 +145,14 @@ int facing_tool_jacobian(const double *q, double *J);
  * Operations (casadi): tool_jdot_qd: 47 mul, 31 add, 3 cos, 3 sin, 1 neg
  */
 int facing_tool_jdot_qd(const double *q, const double *qd, double *jdot_qd);
+
+/*
+ * facing_constraint_map: W(q) with q_arms' = W q'.
+ *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
+ *   2  W          out [M * N] constraint map: q_arms' = W q' [1]
+ * Operations (casadi): constraint_map: 480 mul, 320 add, 81 div, 30 cos, 30 sin, 1 neg
+ */
+int facing_constraint_map(const double *q, double *W);
 
 /*
  * facing_adaptive_step: Adaptive law (Eqs. 11-21): tau = Y(q, q', v0, a0) pi_hat + K_D sigma,

@@ -15,7 +15,7 @@ extern "C" {
 
 /*
  * Conventions
- *   N = GENERAL_3DOF_N_JOINTS, P = GENERAL_3DOF_N_PARAMS.
+ *   N = GENERAL_3DOF_N_JOINTS, P = GENERAL_3DOF_N_PARAMS, M = GENERAL_3DOF_N_ARM_JOINTS.
  *   Every array is double; matrices are row-major (M[i * columns + j]). Inputs are read only,
  *   outputs must not overlap inputs.
  *   Every function returns GENERAL_3DOF_OK (0) on success. A negative value -k means that
@@ -26,6 +26,7 @@ extern "C" {
  */
 #define GENERAL_3DOF_N_JOINTS 3
 #define GENERAL_3DOF_N_PARAMS 30
+#define GENERAL_3DOF_N_ARM_JOINTS 3 /* M: the joints of every arm, arm after arm */
 #define GENERAL_3DOF_N_PARAM_SETS 1
 #define GENERAL_3DOF_GRAVITY 9.81 /* m/s^2, along -z */
 

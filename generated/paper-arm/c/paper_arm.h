@@ -15,7 +15,7 @@ extern "C" {
 
 /*
  * Conventions
- *   N = PAPER_ARM_N_JOINTS, P = PAPER_ARM_N_PARAMS.
+ *   N = PAPER_ARM_N_JOINTS, P = PAPER_ARM_N_PARAMS, M = PAPER_ARM_N_ARM_JOINTS.
  *   Every array is double; matrices are row-major (M[i * columns + j]). Inputs are read only,
  *   outputs must not overlap inputs.
  *   Every function returns PAPER_ARM_OK (0) on success. A negative value -k means that
@@ -26,6 +26,7 @@ extern "C" {
  */
 #define PAPER_ARM_N_JOINTS 3
 #define PAPER_ARM_N_PARAMS 8
+#define PAPER_ARM_N_ARM_JOINTS 3 /* M: the joints of every arm, arm after arm */
 #define PAPER_ARM_N_PARAM_SETS 4
 #define PAPER_ARM_GRAVITY 9.81 /* m/s^2, along -z */
 

@@ -14,6 +14,7 @@
 
 #define N PAPER_N_JOINTS
 #define P PAPER_N_PARAMS
+#define M PAPER_N_ARM_JOINTS
 #define OK PAPER_OK
 #define ERR_SINGULAR PAPER_ERR_SINGULAR
 #define ERR_NOT_FINITE PAPER_ERR_NOT_FINITE
@@ -481,6 +482,35 @@ static void kernel_printed_regressor(const double *s, const double *c, const dou
     Y[35] = w9;
 }
 
+/* constraint_map (casadi): no arithmetic */
+static void kernel_constraint_map(const double *s, const double *c, const double *q, double *W)
+{
+    (void)s;
+    (void)c;
+    (void)q;
+    double w0, w1;
+    w0 = 1.0;
+    W[0] = w0;
+    w1 = 0.0;
+    W[1] = w1;
+    W[2] = w1;
+    W[3] = w1;
+    W[4] = w0;
+    W[5] = w1;
+    W[6] = w1;
+    W[7] = w1;
+    W[8] = w0;
+    W[9] = w0;
+    W[10] = w1;
+    W[11] = w1;
+    W[12] = w1;
+    W[13] = w0;
+    W[14] = w1;
+    W[15] = w1;
+    W[16] = w1;
+    W[17] = w0;
+}
+
 /* e = q_des - q, v0 = qd_des + Lambda e, a0 = qdd_des + Lambda e', sigma = v0 - qd */
 static void reference_terms(const double *q, const double *qd, const double *q_des, const double *qd_des,
                             const double *qdd_des, const double *lambda, double *v0, double *a0,
@@ -724,6 +754,20 @@ kernel_printed_regressor(s, c, q, qd, v, a, result);
         return ERR_NOT_FINITE;
     }
     copy(Y, result, N * P);
+    return OK;
+}
+
+int paper_constraint_map(const double *q, double *W)
+{
+    double s[N] = {0.0}, c[N] = {0.0}, result[M * N];
+    if (!all_finite(q, N)) {
+        return -1;
+    }
+kernel_constraint_map(s, c, q, result);
+    if (!all_finite(result, M * N)) {
+        return ERR_NOT_FINITE;
+    }
+    copy(W, result, M * N);
     return OK;
 }
 

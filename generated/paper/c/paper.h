@@ -15,7 +15,7 @@ extern "C" {
 
 /*
  * Conventions
- *   N = PAPER_N_JOINTS, P = PAPER_N_PARAMS.
+ *   N = PAPER_N_JOINTS, P = PAPER_N_PARAMS, M = PAPER_N_ARM_JOINTS.
  *   Every array is double; matrices are row-major (M[i * columns + j]). Inputs are read only,
  *   outputs must not overlap inputs.
  *   Every function returns PAPER_OK (0) on success. A negative value -k means that
@@ -26,6 +26,7 @@ extern "C" {
  */
 #define PAPER_N_JOINTS 3
 #define PAPER_N_PARAMS 12
+#define PAPER_N_ARM_JOINTS 6 /* M: the joints of every arm, arm after arm */
 #define PAPER_N_PARAM_SETS 4
 #define PAPER_GRAVITY 9.81 /* m/s^2, along -z */
 
@@ -150,6 +151,14 @@ int paper_tool_jdot_qd(const double *q, const double *qd, double *jdot_qd);
  */
 int paper_printed_regressor(const double *q, const double *qd, const double *v, const double *a,
                             double *Y);
+
+/*
+ * paper_constraint_map: W(q) with q_arms' = W q'.
+ *   1  q          in  [N]     joint positions (rad for revolute, m for prismatic joints) [rad or m]
+ *   2  W          out [M * N] constraint map: q_arms' = W q' [1]
+ * Operations (sympy): 0 sin/cos calls (once per call); constraint_map: no arithmetic
+ */
+int paper_constraint_map(const double *q, double *W);
 
 /*
  * paper_adaptive_step: Adaptive law (Eqs. 11-21): tau = Y(q, q', v0, a0) pi_hat + K_D sigma,

@@ -15,7 +15,7 @@ extern "C" {
 
 /*
  * Conventions
- *   N = PLANAR_2LINK_N_JOINTS, P = PLANAR_2LINK_N_PARAMS.
+ *   N = PLANAR_2LINK_N_JOINTS, P = PLANAR_2LINK_N_PARAMS, M = PLANAR_2LINK_N_ARM_JOINTS.
  *   Every array is double; matrices are row-major (M[i * columns + j]). Inputs are read only,
  *   outputs must not overlap inputs.
  *   Every function returns PLANAR_2LINK_OK (0) on success. A negative value -k means that
@@ -26,6 +26,7 @@ extern "C" {
  */
 #define PLANAR_2LINK_N_JOINTS 2
 #define PLANAR_2LINK_N_PARAMS 5
+#define PLANAR_2LINK_N_ARM_JOINTS 2 /* M: the joints of every arm, arm after arm */
 #define PLANAR_2LINK_N_PARAM_SETS 1
 #define PLANAR_2LINK_GRAVITY 9.81 /* m/s^2, along -z */
 
