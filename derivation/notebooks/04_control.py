@@ -246,7 +246,9 @@ markdown(
 # %% [markdown]
 # ## The simulation ran on the generated code, with these very laws
 #
-# The simulator composes the controller and the generated forward dynamics into one CasADi step.
+# The simulator runs the whole closed loop in the system's generated C (`<prefix>_simulate_<law>`,
+# RK4 of the generated forward dynamics under the generated controller step; the CasADi and plain
+# Python engines compute the same to 1e-9).
 # Its logged torques must equal the controllers' reference functions evaluated on the logged
 # states (which call the generated regressor), and the adaptive run's $V$ must not increase beyond
 # the integration error.

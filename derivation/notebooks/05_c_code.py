@@ -141,8 +141,10 @@ print(np.array2string(Y_c, precision=4, suppress_small=True, max_line_width=120)
 # ## Calling it from Python
 #
 # The same C, compiled once into a shared library in a cache folder, serves the `Model` API with
-# `backend="c"`; the default backend evaluates the saved CasADi functions. `Model.Y` validates its
-# inputs (shape, finiteness) on every call; `model.backend.call` is the raw call underneath.
+# `backend="c"`; the default backend evaluates the saved CasADi functions. On the C backend
+# `Model.Y` goes through a small compiled extension that hands the arrays to the C, whose own checks
+# (finiteness) stand in for Python's; `model.backend.call` is the ctypes call. A stack of states is
+# one call.
 
 # %%
 model_c = coopgen.load_model(SYSTEM, backend="c")
@@ -156,8 +158,12 @@ def per_call_us(f, number: int = 2000) -> float:
 
 timings = {
     "C program, in-process loop": ns_c / 1000,
-    'Python, Model.Y, backend="c" (ctypes)': per_call_us(lambda: model_c.Y(*state)),
-    'Python, backend.call("Y"), backend="c"': per_call_us(lambda: model_c.backend.call("Y", *state)),
+    'Python, Model.Y, backend="c" (extension)': per_call_us(lambda: model_c.Y(*state)),
+    'Python, Model.Y, backend="c", per state of a stack of 1000': per_call_us(
+        lambda: model_c.Y(*[np.tile(x, (1000, 1)) for x in state]), 20
+    )
+    / 1000,
+    'Python, backend.call("Y"), backend="c" (ctypes)': per_call_us(lambda: model_c.backend.call("Y", *state)),
     'Python, Model.Y, backend="casadi"': per_call_us(lambda: model.Y(*state)),
     'Python, backend.call("Y"), backend="casadi"': per_call_us(lambda: model.backend.call("Y", *state)),
 }
@@ -169,9 +175,10 @@ fastest_py = min(t for k, t in timings.items() if k.startswith("Python"))
 markdown(
     f"The C function itself takes {c_us:.2g} us here; the fastest call from Python takes "
     f"{fastest_py:.2g} us, {fastest_py / c_us:.0f} times as long. From Python the price is the call "
-    "boundary (ctypes or CasADi's dispatch, and the argument checks of `Model`), not the arithmetic. "
-    "That is why the simulator never calls the regressor from Python in its inner loop: it composes "
-    "controller, plant and integrator into one CasADi step and evaluates thousands of steps per call."
+    "boundary (the extension, ctypes or CasADi's dispatch, and the argument checks of `Model`), not "
+    "the arithmetic; a stack spreads it over its rows. That is why the simulator never calls the "
+    "regressor from Python in its inner loop: the whole closed loop runs in one call of the system's "
+    "C simulator (`<prefix>_simulate_<controller>`)."
 )
 assert c_us < fastest_py
 
