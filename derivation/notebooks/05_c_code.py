@@ -159,7 +159,7 @@ def per_call_us(f, number: int = 2000) -> float:
 timings = {
     "C program, in-process loop": ns_c / 1000,
     'Python, Model.Y, backend="c" (extension)': per_call_us(lambda: model_c.Y(*state)),
-    'Python, Model.Y, backend="c", per state of a stack of 1000': per_call_us(
+    'Stack of 1000 states from Python, Model.Y, backend="c", per state': per_call_us(
         lambda: model_c.Y(*[np.tile(x, (1000, 1)) for x in state]), 20
     )
     / 1000,
@@ -176,7 +176,8 @@ markdown(
     f"The C function itself takes {c_us:.2g} us here; the fastest call from Python takes "
     f"{fastest_py:.2g} us, {fastest_py / c_us:.0f} times as long. From Python the price is the call "
     "boundary (the extension, ctypes or CasADi's dispatch, and the argument checks of `Model`), not "
-    "the arithmetic; a stack spreads it over its rows. That is why the simulator never calls the "
+    "the arithmetic; a stack spreads it over its rows (then a state costs about what the C loop "
+    "takes). That is why the simulator never calls the "
     "regressor from Python in its inner loop: the whole closed loop runs in one call of the system's "
     "C simulator (`<prefix>_simulate_<controller>`)."
 )
