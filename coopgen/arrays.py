@@ -26,7 +26,8 @@ def show(x: Any) -> str:
     return _SHOW.repr(x)
 
 
-def _real(x: Any, name: str, expected: str) -> Array:
+def real_array(x: Any, name: str, expected: str) -> Array:
+    """``x`` as a float array of any shape, refusing what is not made of real numbers."""
     try:
         arr = np.asarray(x)
     except (TypeError, ValueError, OverflowError):  # ragged nesting, unconvertible objects
@@ -39,7 +40,7 @@ def _real(x: Any, name: str, expected: str) -> Array:
 def as_vector(x: ArrayLike, n: int, name: str) -> Array:
     """``x`` as a float vector of length ``n``; a wrong shape or type or a non-finite entry is an
     :class:`InputError` naming the argument. A (1, n) or (n, 1) array is accepted as a vector."""
-    arr = _real(x, name, f"{n} numbers")
+    arr = real_array(x, name, f"{n} numbers")
     if arr.shape != (n,):
         if arr.size == n and arr.ndim == 2 and 1 in arr.shape:
             arr = arr.reshape(n)
@@ -54,7 +55,7 @@ def as_array(x: Any, shape: tuple[int, ...], name: str) -> Array:
     """``x`` as a float array of exactly ``shape`` (vectors as :func:`as_vector`), all finite."""
     if len(shape) == 1:
         return as_vector(x, shape[0], name)
-    arr = _real(x, name, f"an array of shape {shape}")
+    arr = real_array(x, name, f"an array of shape {shape}")
     if arr.shape != shape:
         raise InputError(f"{name}: expected shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):

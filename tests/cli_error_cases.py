@@ -94,7 +94,7 @@ CASES: list[Case] = [
     ),
     sim(
         "internal-error",
-        "--system paper-arm --duration 0.5 --out TMP/run",
+        "--system paper-arm --duration 0.5 --engine casadi --out TMP/run",
         "internal error: SimulationFailed: paper-arm/adaptive: simulation failed at t = 0.2000 s: "
         "RuntimeError: injected fault; the log up to t = 0.1999 s is in TMP/run; traceback in TRACEBACK",
         code=EXIT_INTERNAL,

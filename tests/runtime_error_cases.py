@@ -45,7 +45,7 @@ NOT_PD = "H(q) is not positive definite for these parameters"
 CASES: list[Case] = [
     # shapes and types: refused before any backend sees them
     arm("q-too-short", "m.H([0.1, 0.2])", InputError, "q: expected shape (3,), got (2,)"),
-    arm("q-matrix", "m.G(np.zeros((3, 3)))", InputError, "q: expected shape (3,), got (3, 3)"),
+    arm("q-matrix", "m.G(np.zeros((3, 4)))", InputError, "q: expected shape (3,) or a stack (N, 3), got"),
     arm("q-nested-too-deep", "m.H([[[0.1, 0.2, 0.3]]])", InputError, "got (1, 1, 3)"),
     arm("q-ragged", "m.H([0.1, [0.2], 0.3])", InputError, "q: expected 3 numbers"),
     arm("q-strings", "m.H(['0.1', '0.2', '0.3'])", InputError, "q: expected 3 numbers, got ['0.1'"),
@@ -57,7 +57,7 @@ CASES: list[Case] = [
     arm("q-nan", "m.H([0.1, nan, 0.3])", InputError, "q: contains a non-finite value"),
     arm("qd-inf", "m.C(q, [0, inf, 0])", InputError, "qd: contains a non-finite value"),
     arm("pi-too-short", "m.H(q, [1.0, 2.0])", InputError, "pi: expected shape (8,), got (2,)"),
-    arm("tau-matrix", "m.forward_dynamics(q, qd, np.ones((2, 3)))", InputError, "tau: expected shape (3,)"),
+    arm("tau-matrix", "m.forward_dynamics(q, qd, np.ones((3, 2)))", InputError, "tau: expected shape (3,)"),
     arm("Y-a-string", "m.Y(q, qd, qd, 'zero')", InputError, "a: expected 3 numbers, got 'zero'"),
     # valid numbers without an answer
     arm("H-huge-pi", "m.H(q, np.full(8, 1e308))", EvaluationError, "H: the result is not finite at q in"),

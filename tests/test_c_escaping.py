@@ -44,7 +44,8 @@ def test_hostile_strings_are_inert_in_the_rendered_c(tmp_path) -> None:
         assert evil not in text  # only ever its escaped form
         assert "__attribute__((constructor))" not in text.replace(c_text(evil), "")
         includes = [line.split("  /*")[0] for line in text.splitlines() if line.startswith("#include")]
-        assert set(includes) <= {'#include "planar_2link.h"', "#include <math.h>", "#include <stddef.h>",
+        assert set(includes) <= {'#include "planar_2link.h"', "#include <limits.h>", "#include <math.h>",
+                                 "#include <stddef.h>",
                                  "#include <stdio.h>", "#include <stdlib.h>"}  # fmt: skip
         # <stdio.h> only where the emitter includes it: the example and the README's snippet
         assert path.name in ("example.c", "README.md") or "#include <stdio.h>" not in includes

@@ -24,7 +24,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
+CFLAGS = ("-std=c99", "-O3", "-fPIC", "-shared")
 HASH_SUFFIX = ".sha256"
 FOLDER_MODE = 0o700
 
@@ -127,45 +127,57 @@ def verified(lib: Path) -> bool:
         return False
 
 
+def digest_of(*parts: bytes) -> str:
+    digest = hashlib.sha256()
+    for part in parts:
+        digest.update(hashlib.sha256(part).digest())
+    return digest.hexdigest()[:24]
+
+
 def build_library(source: Path, header: Path) -> Path:
     """Compile ``source`` into ``<cache>/<key>/lib<stem>.so`` unless a verified build is there."""
     cc = find_compiler()
     lib_name = f"lib{source.stem}{'.dylib' if sys.platform == 'darwin' else '.so'}"
     command = [cc, *CFLAGS, "-I", str(header.parent), "-o", "{out}", str(source), "-lm"]
-    digest = hashlib.sha256()
-    for part in (source.read_bytes(), header.read_bytes(), " ".join(command).encode()):
-        digest.update(hashlib.sha256(part).digest())
-    digest.update(hashlib.sha256(compiler_identity(cc).encode()).digest())
-    folder = private_folder(private_folder(cache_root()) / digest.hexdigest()[:24])
-    lib = folder / lib_name
-    if verified(lib):
-        return lib
-    _compile(command, source, folder, lib)
-    return lib
+    parts = (
+        source.read_bytes(),
+        header.read_bytes(),
+        " ".join(command).encode(),
+        compiler_identity(cc).encode(),
+    )
+    key = digest_of(*parts)
+    return compile_once(private_folder(cache_root()) / key / lib_name, command, str(source))
 
 
-def _compile(command: list[str], source: Path, folder: Path, lib: Path) -> None:
-    """Build into temporary files in ``folder``, then rename the library and its hash into place."""
+def compile_once(target: Path, command: list[str], what: str) -> Path:
+    """Run ``command`` (``{out}`` standing for the output file) to make ``target`` unless a verified
+    build is there: in a private folder, into temporary files beside the target that are renamed
+    into place with the library's SHA-256 (concurrent builders never see a half-written file), and
+    removed on failure."""
+    folder = private_folder(target.parent)
+    if verified(target):
+        return target
     temporary = []
     try:
         for suffix in ("", HASH_SUFFIX):
-            fd, tmp = tempfile.mkstemp(prefix=f".{lib.name}{suffix}.", dir=folder)
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}{suffix}.", dir=folder)
             os.close(fd)
             temporary.append(tmp)
         run = subprocess.run(
             [temporary[0] if part == "{out}" else part for part in command], capture_output=True, text=True
         )
         if run.returncode != 0:
-            shown = " ".join(str(lib) if part == "{out}" else part for part in command)
-            raise CompilerError(f"compiling {source} failed ({shown}): {_first_error(run)}")
+            shown = " ".join(str(target) if part == "{out}" else part for part in command)
+            raise CompilerError(f"compiling {what} failed ({shown}): {_first_error(run)}")
         os.chmod(temporary[0], 0o700)
         Path(temporary[1]).write_text(sha256_of(Path(temporary[0])) + "\n", encoding="ascii")
-        os.replace(temporary[0], lib)
-        os.replace(temporary[1], lib.with_name(lib.name + HASH_SUFFIX))
+        os.replace(temporary[0], target)
+        os.replace(temporary[1], target.with_name(target.name + HASH_SUFFIX))
     finally:
         for tmp in temporary:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+    return target
 
 
 def _first_error(run: subprocess.CompletedProcess) -> str:

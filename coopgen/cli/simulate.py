@@ -19,7 +19,7 @@ import numpy as np
 
 from ..control import CONTROLLERS
 from ..errors import InputError
-from ..model import Model, available_models, load_model
+from ..model import BACKENDS, Model, available_models, fastest_backend, load_model
 from ..paper.scenario import Scenario, default_scenario, paper_controller, paper_path
 from ..sim import (
     ERROR_BOUND,
@@ -90,6 +90,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=positive_or_inf,
         help=f"stop when some |e_i| exceeds this, rad (default: {ERROR_BOUND})",
     )
+    sim.add_argument("--backend", choices=BACKENDS, default=fastest_backend(), help="the model's backend")
+    sim.add_argument("--engine", default="auto", help="auto (the C when it can), c, casadi or python")
     sim.set_defaults(run=run)
 
 
@@ -136,7 +138,7 @@ def _plant(model: Model, scenario: Scenario, text: str | None) -> str | list[flo
 
 
 def run(args: argparse.Namespace) -> int:
-    model = load_model(args.system)
+    model = load_model(args.system, backend=args.backend)
     scenario = default_scenario(model)
     ctrl = paper_controller(
         model, args.controller, args.path, not args.no_projection, args.norm_bound, scenario=scenario
@@ -162,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
             disturbances=_disturbances(args, model.n),
             error_bound=ERROR_BOUND if args.error_bound is None else args.error_bound,
             progress=ProgressBar(label),
+            engine=args.engine,
         )
     except SimulationDiverged as exc:
         where = ""

@@ -39,7 +39,8 @@ def run_python(
     """The arguments and results of :func:`coopgen.sim.casadi_engine.run_casadi`."""
     m, n, ctrl = s.model, s.model.n, s.ctrl
     nc = len(ctrl.initial_state())
-    regress = _numeric(s.regressor)
+    name = s.regressor_name
+    regress = _numeric(s.regressor) if name is None else (lambda *args: m.backend.call(name, *args))
     stage_q = [x0[:n]]  # the configuration of the stage being evaluated (for a refusal's message)
 
     def r(j: int) -> tuple[Array, Array, Array]:

@@ -9,11 +9,14 @@ stopped them). The control is either continuous (evaluated at every RK4 stage) o
 controller would run. The log also holds every arm's joint torques for a cooperative system
 (Model.distribute's split).
 
-Two engines give the same numbers (tested): ``"casadi"`` composes controller, plant and state flow
-from the generated Functions into one RK4 step (``casadi_engine``), and ``"python"`` is the plain
-reference loop over numpy calls (``python_engine``). A state that turns non-finite or an error
-beyond ``error_bound`` stops the run with :class:`SimulationDiverged`, which carries the log up to
-the last good step.
+Three engines give the same numbers (tested): ``"c"`` is the system's generated C simulator, the
+whole run in one call (``c_engine``; a model on the CasADi backend compiles its system's C once),
+``"casadi"`` composes controller, plant and state flow from the generated Functions into one RK4
+step (``casadi_engine``), and ``"python"`` is the plain reference loop over numpy calls
+(``python_engine``). ``"auto"`` (the default) is the C unless the run needs what only CasADi has (a
+regressor given as a CasADi Function) or there is no C compiler. A state that turns non-finite or an
+error beyond ``error_bound`` stops the run with :class:`SimulationDiverged`, which carries the log
+up to the last good step.
 """
 
 from __future__ import annotations
@@ -31,13 +34,14 @@ from ..errors import InputError
 from ..model import Model
 from ..tasks.paths import QuinticTimeLaw, ToolPath
 from ..tasks.reference import JointReference, check_workspace, joint_reference
+from . import c_engine
 from .casadi_engine import run_casadi
 from .log import Array, SimulationDiverged, SimulationFailed, SimulationLog, Stop
 from .python_engine import run_python
 from .setup import Disturbances, RunSetup, setup_run
 
 ERROR_BOUND = 0.5  # rad: the paper's errors are fractions of a degree; half a radian is a failure
-ENGINES = {"casadi": run_casadi, "python": run_python}
+ENGINES = {"c": c_engine.run_c, "casadi": run_casadi, "python": run_python}
 MAX_STEPS = 1_000_000  # the log keeps every step: a million of them is about half a gigabyte
 
 
@@ -68,6 +72,20 @@ def _hold(control_rate: float | None, dt: float) -> int:
     if hold < 1 or abs(hold * dt - period) > 1e-9 * period:
         raise InputError(f"control_rate: {control_rate!r} Hz is not a whole number of steps dt = {dt!r} s")
     return hold
+
+
+def _engine(engine: str, s: RunSetup) -> str:
+    """The engine that runs ``s``: ``engine``, or for "auto" the C when it can."""
+    if engine not in ENGINES and engine != "auto":
+        raise InputError(f"engine {engine!r}: expected one of auto, {', '.join(ENGINES)}")
+    if engine in ("auto", "c"):
+        why = c_engine.unavailable(s)
+        if why is None:
+            return "c"
+        if engine == "c":
+            raise InputError(f"engine 'c': {why}")
+        return "casadi"
+    return engine
 
 
 def _first_bad(model: Model, bound: float) -> Callable[[Array, Array], tuple[int, str] | None]:
@@ -126,20 +144,27 @@ def simulate(
     disturbances: Disturbances | None = None,
     regressor: Any = None,
     error_bound: float = ERROR_BOUND,
-    engine: str = "casadi",
+    engine: str = "auto",
     progress: Callable[[float], None] | None = None,
     q0: ArrayLike | None = None,
     qd0: ArrayLike | None = None,
+    decimation: int = 1,
+    arm_torques: bool = True,
 ) -> SimulationLog:
     """Run ``controller`` on ``model`` along ``path`` (or a :class:`JointReference` computed on
     :func:`reference_times`) for ``duration`` seconds and return the log.
 
-    ``plant``: the true parameters (set name or vector). ``regressor``: the controller's Y, a
-    CasADi Function (q, qd, v, a) -> n x p; by default the model's own. ``q0``, ``qd0``: initial
-    state (default: on the reference, at rest). Raises :class:`SimulationDiverged` (with the log
-    so far) when the state becomes non-finite or some |e_i| exceeds ``error_bound`` rad."""
-    if not isinstance(engine, str) or engine not in ENGINES:
-        raise InputError(f"engine {show(engine)}: expected one of {', '.join(ENGINES)}")
+    ``plant``: the true parameters (set name or vector). ``regressor``: the controller's Y, the
+    name of a system function with Y's signature (``"Y"``, the default, or ``"printed_Y"``) or a
+    CasADi Function (q, qd, v, a) -> n x p. ``q0``, ``qd0``: initial state (default: on the
+    reference, at rest). ``engine``: "auto" (the generated C's whole-run simulator where it can run
+    this setup, else "casadi"), "c", "casadi" or "python". ``decimation``: the log keeps every
+    decimation-th step (1: all). ``arm_torques``: fill ``log.tau_arms`` for a cooperative system
+    (False: leave it None, which saves a third of a short run's time when only the figures are
+    wanted). Raises :class:`SimulationDiverged` (with the log so far) when the state becomes
+    non-finite or some |e_i| exceeds ``error_bound`` rad."""
+    if not isinstance(engine, str) or (engine not in ENGINES and engine != "auto"):
+        raise InputError(f"engine {show(engine)}: expected one of auto, {', '.join(ENGINES)}")
     if not isinstance(model, Model):
         raise InputError(f"model: expected a coopgen Model (coopgen.load_model), got {show(model)}")
     bound = _error_bound(error_bound)
@@ -147,7 +172,8 @@ def simulate(
         raise InputError(f"progress: expected a callable of the fraction done, got {show(progress)}")
     n = model.n
     dist = Disturbances() if disturbances is None else disturbances
-    s = setup_run(model, controller, plant, dist, regressor)
+    s = setup_run(model, controller, plant, dist, regressor, bound, decimation)
+    engine = _engine(engine, s)
     steps, grid = reference_times(duration, dt)
     step = float(dt)  # checked by reference_times
     hold = _hold(control_rate, step)
@@ -159,11 +185,14 @@ def simulate(
     x0 = np.concatenate(
         [start, np.zeros(n) if qd0 is None else as_vector(qd0, n, "qd0"), s.ctrl.initial_state()]
     )
-    R = np.hstack([ref.q, ref.qd, ref.qdd])
+    R = ref.stacked
     X, tau, V, signals, bad = ENGINES[engine](
         s, step, steps, R, d, hold, x0, _first_bad(model, bound), progress
     )
-    return _log(s, path_name, step, grid[::2], ref, X, tau, V, signals, bad)
+    k = s.decimation
+    if engine != "c" and k > 1:  # the C logs every k-th step itself
+        X, tau, V, signals = X[::k], tau[::k], V[::k], [sg[::k] for sg in signals]
+    return _log(s, path_name, step, grid[::2][::k], ref, X, tau, V, signals, bad, arm_torques)
 
 
 def _error_bound(value: Any) -> float:
@@ -194,7 +223,7 @@ def _torque(torque: Callable[[Array], Array], grid: Array, n: int) -> Array:
 
 def _log(
     s: RunSetup, path_name: str, dt: float, t: Array, ref: JointReference, X: Array, tau: Array,
-    V: Array, signals: list[Array], bad: Stop | None,
+    V: Array, signals: list[Array], bad: Stop | None, arm_torques: bool = True,
 ) -> SimulationLog:  # fmt: skip
     model, ctrl, n = s.model, s.ctrl, s.model.n
     k = len(X)
@@ -209,14 +238,14 @@ def _log(
         t=t[:k],
         q=X[:, :n],
         qd=X[:, n : 2 * n],
-        q_des=ref.q[::2][:k],
-        qd_des=ref.qd[::2][:k],
-        qdd_des=ref.qdd[::2][:k],
+        q_des=ref.q[::2][:: s.decimation][:k],
+        qd_des=ref.qd[::2][:: s.decimation][:k],
+        qdd_des=ref.qdd[::2][:: s.decimation][:k],
         tau=tau,
         V=V,
         signals=named,
     )
-    log.tau_arms = _distribute(model, log)
+    log.tau_arms = _distribute(model, log) if arm_torques else None
     if bad is not None:
         stop_t = bad.index * dt
         if bad.error is not None:
@@ -232,11 +261,10 @@ def _distribute(model: Model, log: SimulationLog) -> Array | None:
     of Model.distribute, P = W (W^T W)^-1 tau with q_i' = W_i q', evaluated for all steps at once."""
     if not model.is_cooperative or len(log.t) == 0:
         return None
-    steps, n = len(log.t), model.n
-    W = np.asarray(model.backend.casadi_function("constraint_map").map(steps)(log.q.T).full())
-    W = W.reshape(W.shape[0], steps, n).transpose(1, 0, 2)  # (steps, sum of arm joints, n)
-    WtW = np.einsum("kij,kil->kjl", W, W)
-    return np.einsum("kij,kj->ki", W, np.linalg.solve(WtW, log.tau[:, :, None])[:, :, 0])
+    steps = len(log.t)
+    W = model.backend.call_stacked("constraint_map", steps, [log.q], [True])  # (steps, arm joints, n)
+    WtW = np.matmul(W.transpose(0, 2, 1), W)
+    return np.matmul(W, np.linalg.solve(WtW, log.tau[:, :, None]))[:, :, 0]
 
 
 __all__ = ["Disturbances", "SimulationDiverged", "SimulationLog", "reference_times", "simulate"]

@@ -298,4 +298,3 @@ def _casadi_regressor_samples(functions, q_nom: np.ndarray, count: int = 80, see
         ]
         rows.append(np.asarray(functions["Y"](*args), dtype=float))
     return np.vstack(rows)
-

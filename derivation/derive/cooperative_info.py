@@ -80,4 +80,3 @@ def description_files(desc: CooperativeDescription) -> dict[str, str]:
     for arm in desc.arms:
         files[arm.file] = (desc.path.parent / arm.file).read_text(encoding="utf-8")
     return files
-

@@ -99,4 +99,3 @@ def object_parts(desc: CooperativeDescription, R_o, p_o, J_xi, q) -> list[RawPar
         G = sp.Matrix([sp.expand(sp.diff(potential, qk)) for qk in q])
         out.append(RawPart(f"object {label}", polys[k], X, G))
     return out
-

@@ -1,10 +1,11 @@
 """DerivedSystem -> standalone C99: ``<system>/c/`` holds one header (the documented API), one
 source, an example and a Makefile, rendered from the jinja2 templates in ``templates/``.
 
-The public functions are those of ``coopgen.contract`` that the C carries, and every controller's
-step (``coopgen.control.CONTROLLERS``, each with its template block in ``templates/controllers/``);
-their signatures, argument documentation and checks are rendered from those declarations, never
-written here. Each public function checks its inputs, computes sin/cos once, calls the kernels
+The public functions are those of ``coopgen.contract`` that the C carries, every controller's
+step (``coopgen.control.CONTROLLERS``, each with its template block in ``templates/controllers/``)
+and every controller's whole-run simulator (``templates/simulate.c.jinja`` with the controller's
+hook); their signatures, argument documentation and checks are rendered from those declarations,
+never written here. Each public function checks its inputs, computes sin/cos once, calls the kernels
 (``kernels.py``) and writes its outputs only when they are finite. The files carry a banner naming
 the description and its sha256, never a time: regenerating from the same description gives the
 same bytes.
@@ -22,7 +23,7 @@ from coopgen.contract import ARGS, FUNCTIONS, KINEMATICS, Arg, FunctionSpec
 from coopgen.control import CONTROLLERS
 
 from ...derive.system import DerivedSystem
-from .kernels import Kernel, casadi_kernels, form_of, sympy_kernels, tape_kernels
+from .kernels import Kernel, casadi_kernels, form_of, function_kernels, sympy_kernels, tape_kernels
 from .printer import CCode, c_double, c_text, ops_summary, wrap_declaration
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -37,10 +38,14 @@ KERNELS_OF = {
     "inverse_dynamics": ["dynamics"],
     "forward_dynamics": ["dynamics"],
     **{name: [name] for name in KINEMATICS},
+    "printed_Y": ["printed_regressor"],  # the paper's appendix regressor, printed from its CasADi form
+    "constraint_map": ["constraint_map"],  # a cooperative system's W(q), printed from its CasADi form
 }
 # Functions whose whole body is one kernel call on their own arguments.
-ONE_KERNEL = ("H", "C", "G", "Y", *KINEMATICS)
+ONE_KERNEL = ("H", "C", "G", "Y", *KINEMATICS, "printed_Y", "constraint_map")
 CLOSED_CHAIN = ("H", "C", "G", "Y", "inverse_dynamics", "forward_dynamics")
+# The kernels a simulator's RK4 stage calls (for the sin/cos it needs and its operation count).
+SIMULATION_KERNELS = ["regressor", "dynamics", "mass_matrix"]
 
 
 def environment() -> jinja2.Environment:
@@ -62,16 +67,38 @@ def c_prefix(name: str) -> str:
     return prefix
 
 
+def c_type(prefix: str, arg: Arg, output: bool) -> str:
+    """The C type of an argument: arrays by pointer, flags, counts and scalars by value (an int
+    output by pointer), a function by its pointer typedef."""
+    if arg.flag or arg.integer:
+        return "int *" if output else "int "
+    if arg.function is not None:
+        return f"{prefix}_{FUNCTIONS[arg.function].c_name}_fn "
+    if arg.scalar:
+        return "double "
+    return "double *" if output else "const double *"
+
+
 def c_signature(prefix: str, spec: FunctionSpec, table: dict[str, Arg]) -> str:
-    params = []
-    for arg in spec.args(table):
-        if arg.flag:
-            params.append(f"int {arg.name}")
-        elif arg.name in spec.outputs:
-            params.append(f"double *{arg.name}")
-        else:
-            params.append(f"const double *{arg.name}")
+    params = [c_type(prefix, arg, arg.name in spec.outputs) + arg.name for arg in spec.args(table)]
     return wrap_declaration(f"int {prefix}_{spec.c_name}", params)
+
+
+def function_typedef(prefix: str, name: str) -> dict[str, str]:
+    """``typedef int (*<prefix>_<c_name>_fn)(...)``: a pointer to a function of the contract."""
+    spec = FUNCTIONS[name]
+    head = f"typedef int (*{prefix}_{spec.c_name}_fn)"
+    declaration = c_signature(prefix, spec, ARGS).replace(f"int {prefix}_{spec.c_name}", head, 1)
+    doc = f"a function with the signature of {prefix}_{spec.c_name}"
+    return {"doc": CCode(doc), "declaration": CCode(declaration)}
+
+
+def _ctype_label(arg: Arg, output: bool) -> str:
+    if arg.array:
+        return CCode(f"[{arg.c_length()}]")
+    if arg.flag or arg.integer:
+        return CCode("int *" if output else "int")
+    return CCode("function" if arg.function is not None else "double")
 
 
 def _function(
@@ -80,6 +107,7 @@ def _function(
 ) -> dict[str, Any]:  # fmt: skip
     args = []
     for position, arg in enumerate(spec.args(table), start=1):
+        output = arg.name in spec.outputs
         args.append(
             {
                 "name": arg.name,
@@ -87,9 +115,11 @@ def _function(
                 "length": CCode(arg.c_length()),
                 "unit": CCode(arg.unit),
                 "doc": CCode(arg.doc),
-                "output": arg.name in spec.outputs,
+                "output": output,
                 "flag": arg.flag,
                 "nullable": arg.nullable,
+                "array": arg.array,
+                "ctype": _ctype_label(arg, output),
             }
         )
     trig = sorted({t for k in plan for t in kernels[k].trig}, key=lambda t: (t[1], t[0]))
@@ -123,18 +153,22 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
     else:
         raise ValueError(f"form {form!r}: expected 'recursive', 'sympy' or 'casadi'")
     closure = "closure" in kernels
+    extra = function_kernels(sys, {name: plan[0] for name, plan in KERNELS_OF.items()})
+    kernels |= extra
     plans = dict(KERNELS_OF)
-    if "inverse_dynamics" in kernels:  # the recursive forms have Newton-Euler itself
+    if "inverse_dynamics" in kernels and form == "recursive":  # the recursive forms have Newton-Euler
         plans["inverse_dynamics"] = ["inverse_dynamics"]
     functions = [
         _function(prefix, FUNCTIONS[name], ARGS, kernels, plan, None, form, closure)
         for name, plan in plans.items()
+        if all(k in kernels for k in plan)
     ]
     for ctrl in CONTROLLERS.values():
         table = ARGS | ctrl.step_args
         functions.append(
             _function(prefix, ctrl.step, table, kernels, ["regressor"], ctrl.name, form, closure)
         )
+    simulations = [simulation(prefix, ctrl, kernels, form, closure) for ctrl in CONTROLLERS.values()]
     param_sets = [{"name": k, "numbers": [CCode(c_double(x)) for x in v]} for k, v in sys.param_sets.items()]
     return {
         "system": sys.name,
@@ -145,11 +179,15 @@ def system_context(sys: DerivedSystem, form: str | None = None) -> dict[str, Any
         "sha256": sys.source_sha256,
         "form": form,
         "n": sys.n,
+        "m": arm_joints(sys),
         "n_params": len(sys.pi),
         "param_names": list(sys.param_names),
         "param_sets": param_sets,
         "kernels": list(kernels.values()),
         "functions": functions,
+        "simulations": simulations,
+        "sim": simulation_sizes(simulations, kernels),
+        "typedefs": [function_typedef(prefix, name) for name in _pointed_functions()],
         "by_name": {f["name"]: f for f in functions},
         "closure": closure,
         "gravity": CCode(c_double(sys.gravity)),
@@ -172,6 +210,43 @@ def _joint(j: dict[str, Any]) -> dict[str, Any]:
         "velocity": bound(j["velocity"], ""),
         "effort": bound(j["effort"], ""),
     }
+
+
+def simulation(
+    prefix: str, ctrl: Any, kernels: dict[str, Kernel], form: str, closure: bool
+) -> dict[str, Any]:
+    """A controller's simulator: the function's context, its state (the step input it starts
+    from) and its logged signals, with their C lengths."""
+    spec, table = ctrl.simulation, ctrl.simulation_args
+    f = _function(prefix, spec, table, kernels, SIMULATION_KERNELS, ctrl.name, form, closure)
+    state = ctrl.state
+    f["state"] = {"input": state.name, "length": state.size.upper()} if state is not None else None
+    f["signals"], offset = [], []
+    for sig in ctrl.signals:
+        f["signals"].append(
+            {"name": f"log_{sig.name}", "length": sig.size.upper(), "offset": " + ".join(offset) or "0"}
+        )
+        offset.append(sig.size.upper())
+    f["signals_length"] = " + ".join(offset) or "0"
+    return f
+
+
+def simulation_sizes(simulations: list[dict[str, Any]], kernels: dict[str, Kernel]) -> dict[str, Any]:
+    """What the simulators share: the most signals one logs (at least 1), the sin/cos a stage needs."""
+    trig = sorted({t for k in SIMULATION_KERNELS for t in kernels[k].trig}, key=lambda t: (t[1], t[0]))
+    return {"signal_count": max([len(f["signals"]) for f in simulations] + [1]), "trig": trig}
+
+
+def _pointed_functions() -> list[str]:
+    """The contract functions that some simulator takes a pointer to."""
+    names = {a.function for ctrl in CONTROLLERS.values() for a in ctrl.simulation_args.values() if a.function}
+    return sorted(names)
+
+
+def arm_joints(sys: DerivedSystem) -> int:
+    """M: the joints of all arms of a cooperative system (N for one arm)."""
+    arms = sys.extra.get("cooperative", {}).get("arms", [])
+    return sum(int(a["n_joints"]) for a in arms) if arms else sys.n
 
 
 def example_state(sys: DerivedSystem) -> list[float]:
