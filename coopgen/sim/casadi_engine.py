@@ -12,7 +12,7 @@ import numpy as np
 
 from ..control import CASADI
 from .log import Array
-from .setup import RunSetup, friction_torque
+from .setup import RunSetup, applied_torque, friction_torque
 
 CHUNK = 2000  # steps per CasADi call: the granularity of the progress bar and of divergence checks
 Found = Callable[[Array, Array], tuple[int, str] | None]  # (states, q_des) -> first bad row
@@ -54,7 +54,8 @@ def step_function(s: RunSetup, dt: float, sampled: bool) -> ca.Function:
             tau, rate = out.tau, out.rate
         else:
             tau, rate = held
-        torque = tau + friction_torque(s, CASADI, tau, qd) + dists[j]
+        applied = applied_torque(s, CASADI, tau)
+        torque = applied + friction_torque(s, CASADI, applied, qd) + dists[j]
         parts = [qd, FD(q, qd, torque, plant_pi)] + ([rate] if nc else [])
         return ca.vertcat(*parts), tau
 

@@ -34,6 +34,7 @@ class SimulationLog:
     signals: dict[str, Array] = field(default_factory=dict)
     tau_arms: Array | None = None  # cooperative systems: every arm's joint torques, arm after arm
     message: str = ""  # why the run stopped early, if it did
+    saturated: Array | None = None  # with saturation: where |tau| exceeded the effort limit (steps x n)
 
     def __getattr__(self, name: str) -> Any:
         # Only reached for names that are not fields: the controller's signals.

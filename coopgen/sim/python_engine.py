@@ -10,7 +10,7 @@ import numpy as np
 from ..control import NUMPY
 from .casadi_engine import CHUNK, Found
 from .log import Array
-from .setup import RunSetup, friction_torque
+from .setup import RunSetup, applied_torque, friction_torque
 
 
 def _numeric(f: Any) -> Callable[..., Array]:
@@ -43,7 +43,8 @@ def run_python(
             tau, rate = out.tau, out.rate
         else:
             tau, rate = held
-        torque = tau + friction_torque(s, NUMPY, tau, qd) + d[j]
+        applied = applied_torque(s, NUMPY, tau)
+        torque = applied + friction_torque(s, NUMPY, applied, qd) + d[j]
         qdd = m.forward_dynamics(q, qd, torque, s.plant_pi)
         return np.concatenate([qd, qdd] + ([rate] if nc else [])), tau
 

@@ -49,6 +49,7 @@ class RunSetup:
     friction: float  # fraction of the commanded torque
     friction_speed: float
     regressor: Any  # ca.Function (q, qd, v, a) -> Y, or a numeric callable (the Python engine)
+    effort: Array | None = None  # with saturation: the joints' effort limits (inf where none)
 
 
 def payload_index(model: Model) -> int:
@@ -66,6 +67,13 @@ def friction_torque(s: RunSetup, ops: Any, tau: Any, qd: Any) -> Any:
     return -s.friction * ops.fabs(tau) * ops.tanh(qd / s.friction_speed)
 
 
+def applied_torque(s: RunSetup, ops: Any, tau: Any) -> Any:
+    """The commanded torque as the joints deliver it: clipped to the effort limits when saturating."""
+    if s.effort is None:
+        return tau
+    return ops.fmin(ops.fmax(tau, -s.effort), s.effort)
+
+
 def _symbolic(f: Any) -> ca.Function:
     """A CasADi Function that SX graphs can call: an MX one is expanded to SX."""
     if not isinstance(f, ca.Function):
@@ -74,8 +82,9 @@ def _symbolic(f: Any) -> ca.Function:
 
 
 def setup_run(
-    model: Model, ctrl: Controller, plant: str | ArrayLike, dist: Disturbances, regressor: Any
-) -> RunSetup:
+    model: Model, ctrl: Controller, plant: str | ArrayLike, dist: Disturbances, regressor: Any,
+    saturate: bool = False,
+) -> RunSetup:  # fmt: skip
     plant_pi = resolve_parameters(model, plant, "plant")
     payload = float(dist.payload_mass)
     if not np.isfinite(payload) or payload < 0:
@@ -97,4 +106,5 @@ def setup_run(
         friction=friction / 100.0,
         friction_speed=speed,
         regressor=_symbolic(regressor) if regressor is not None else model.backend.casadi_function("Y"),
+        effort=model.limits.effort if saturate else None,
     )

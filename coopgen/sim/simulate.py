@@ -27,8 +27,12 @@ from numpy.typing import ArrayLike
 from ..arrays import as_vector
 from ..control import Controller
 from ..errors import InputError
+from ..tasks.joint_paths import JointPath, joint_path_reference
+from ..tasks.limits import check_joint_limits
 from ..tasks.paths import QuinticTimeLaw, ToolPath
-from ..tasks.reference import JointReference, joint_reference
+from ..tasks.planner import plan_reference
+from ..tasks.pose import PosePath
+from ..tasks.reference import JointReference
 from .casadi_engine import run_casadi
 from .log import Array, SimulationDiverged, SimulationLog
 from .python_engine import run_python
@@ -37,6 +41,7 @@ from .setup import Disturbances, RunSetup, setup_run
 if TYPE_CHECKING:
     from ..model import Model
 
+Path = ToolPath | PosePath | JointPath | JointReference
 ERROR_BOUND = 0.5  # rad: the paper's errors are fractions of a degree; half a radian is a failure
 ENGINES = {"casadi": run_casadi, "python": run_python}
 
@@ -84,17 +89,22 @@ def _first_bad(n: int, bound: float) -> Callable[[Array, Array], tuple[int, str]
     return find
 
 
-def _reference(model: Model, path: ToolPath | JointReference, grid: Array, law: QuinticTimeLaw | None):
+def _reference(model: Model, path: Path, grid: Array, law: QuinticTimeLaw | None):
     if isinstance(path, JointReference):
         if len(path.t) != len(grid) or not np.allclose(path.t, grid, rtol=0, atol=1e-12):
             raise InputError("path: the JointReference is not on this run's grid (see reference_times)")
-        return path, "reference"
-    return joint_reference(model, path, grid, law), path.name
+        ref, name = path, "reference"
+    elif isinstance(path, JointPath):
+        ref, name = joint_path_reference(model, path, grid), path.name
+    else:
+        ref, name = plan_reference(model, path, grid, law), path.name
+    check_joint_limits(model, ref, name)
+    return ref, name
 
 
 def simulate(
     model: Model,
-    path: ToolPath | JointReference,
+    path: Path,
     controller: Controller,
     plant: str | ArrayLike = "table2",
     duration: float = 3.0,
@@ -108,9 +118,14 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     q0: ArrayLike | None = None,
     qd0: ArrayLike | None = None,
+    saturate: bool = False,
 ) -> SimulationLog:
-    """Run ``controller`` on ``model`` along ``path`` (or a :class:`JointReference` computed on
-    :func:`reference_times`) for ``duration`` seconds and return the log.
+    """Run ``controller`` on ``model`` along ``path`` for ``duration`` seconds and return the log.
+    ``path``: a tool path (position, :class:`~coopgen.tasks.PosePath` for the pose), a
+    :class:`~coopgen.tasks.JointPath`, or a :class:`JointReference` computed on
+    :func:`reference_times` (e.g. by :func:`~coopgen.tasks.plan_reference`); the reference is
+    checked against the joint limits before the run. ``saturate``: clip the applied torque to the
+    joints' effort limits (the log keeps the commanded torque and counts where the clip acted).
 
     ``plant``: the true parameters (set name or vector). ``regressor``: the controller's Y, a
     CasADi Function (q, qd, v, a) -> n x p; by default the model's own. ``q0``, ``qd0``: initial
@@ -122,7 +137,7 @@ def simulate(
         raise InputError(f"error_bound: expected a positive angle in rad (or inf), got {error_bound!r}")
     n = model.n
     dist = disturbances or Disturbances()
-    s = setup_run(model, controller, plant, dist, regressor)
+    s = setup_run(model, controller, plant, dist, regressor, saturate)
     steps, grid = reference_times(duration, dt)
     hold = _hold(control_rate, dt)
     ref, path_name = _reference(model, path, grid, law)
@@ -170,6 +185,8 @@ def _log(
         signals=named,
     )
     log.tau_arms = _distribute(model, log)
+    if s.effort is not None:
+        log.saturated = np.abs(tau) > s.effort
     if bad is not None:
         stop_t = bad[0] * dt
         log.message = f"{model.name}/{ctrl.name}: simulation stopped at t = {stop_t:.4f} s: {bad[1]}"
