@@ -1,9 +1,9 @@
-"""``coopgen simulate``: one controller on one path, with the paper's gains unless overridden."""
+"""``coopgen simulate [SCENARIO] [--set key=value ...]``: one closed-loop run of a scenario file, or
+of a system's default scenario (``--system NAME_OR_PATH``); the other flags override its fields."""
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -12,9 +12,9 @@ import numpy as np
 
 from ..control import CONTROLLERS
 from ..model import available_models, load_model
-from ..paper.scenario import paper_controller, paper_path
-from ..sim import ERROR_BOUND, Disturbances, ProgressBar, SimulationDiverged, SimulationLog, simulate
-from ..tasks.paths import QuinticTimeLaw, WaypointPath
+from ..scenario import Scenario, ScenarioRun, default_scenario, prepare, run_scenario
+from ..sim import ProgressBar, SimulationDiverged
+from .simulate_flags import flag_values
 
 EXIT_STOPPED = 2  # the run diverged or the path was rejected
 
@@ -44,24 +44,33 @@ def _default_system() -> str:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     sim = sub.add_parser(
         "simulate",
-        help="simulate one controller on one path",
-        description="Simulate a controller on a path with the paper's gains (overridable). Prints the "
-        "figures of results.json for the run; --out writes the log.",
+        help="simulate a scenario: one controller on one path",
+        description="Run a scenario file, or the default scenario of --system (the paper's case for the "
+        "paper's systems, defaults computed from the model otherwise). --set and the other flags override "
+        "its fields. Prints the run's figures; --out writes the log (npz, CSV with the tool pose), "
+        "summary.json, results.md and, with --plot, the figures.",
     )
-    sim.add_argument("--system", default=_default_system(), help="generated system (default: %(default)s)")
-    sim.add_argument("--controller", choices=sorted(CONTROLLERS), default="adaptive")
-    sim.add_argument("--path", choices=("line", "semicircle"), default="line")
+    sim.add_argument("scenario", nargs="?", type=Path, help="a scenario TOML file")
+    sim.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="override a field, e.g. --set adaptive.kd=[10,10,5] --set path.T=3 (VALUE in TOML; empty removes)",
+    )  # fmt: skip
+    sim.add_argument("--system", help=f"a generated system, by name or folder (default: {_default_system()})")
+    sim.add_argument("--controller", choices=sorted(CONTROLLERS))
+    sim.add_argument("--path", choices=("line", "semicircle"))
     sim.add_argument(
         "--waypoints", type=waypoints, help="a path through 'x,y,z; x,y,z; ...' (m), instead of --path"
     )
-    sim.add_argument("--out", type=Path, help="folder for log.npz and summary.json")
-    sim.add_argument("--duration", type=float, default=3.0, help="s (default: %(default)s)")
-    sim.add_argument("--dt", type=float, default=1e-4, help="RK4 step, s (default: %(default)s)")
-    sim.add_argument("--T", type=float, default=2.0, help="duration of the motion, s (default: %(default)s)")
-    sim.add_argument("--plant", default="table2", help="true parameters: a set name or numbers")
+    sim.add_argument("--out", type=Path, help="folder for the log, summary.json and results.md")
+    sim.add_argument("--plot", action="store_true", help="with --out: also write the figures (PNG)")
+    sim.add_argument("--save-scenario", type=Path, metavar="FILE", help="write the scenario that runs")
+    sim.add_argument("--duration", type=float, help="s")
+    sim.add_argument("--dt", type=float, help="RK4 step, s")
+    sim.add_argument("--T", type=float, help="duration of the motion, s")
+    sim.add_argument("--plant", help="true parameters: a set name or numbers")
     sim.add_argument("--control-rate", type=float, help="sampled control at this rate (Hz), zero-order hold")
-    sim.add_argument("--friction", type=float, default=0.0, help="joint friction, %% of the commanded torque")
-    sim.add_argument("--payload", type=float, default=0.0, help="extra object mass, kg")
+    sim.add_argument("--friction", type=float, help="joint friction, %% of the commanded torque")
+    sim.add_argument("--payload", type=float, help="extra object mass, kg")
     sim.add_argument(
         "--torque-disturbance",
         type=numbers,
@@ -70,82 +79,54 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     sim.add_argument("--lam", type=numbers, help="override Lambda's diagonal")
     sim.add_argument("--kd", type=numbers, help="override K_D's diagonal")
-    sim.add_argument("--no-projection", action="store_true", help="adaptive: no box [table2, table3]")
+    sim.add_argument("--no-projection", action="store_true", help="adaptive: no projection box")
     sim.add_argument("--norm-bound", action="store_true", help="robust: Eq. 27 instead of Eq. 30")
+    sim.add_argument("--saturate", action="store_true", help="clip the torque to the joints' effort limits")
     sim.add_argument("--error-bound", type=float, default=None, help="stop when some |e_i| exceeds this, rad")
     sim.set_defaults(run=run)
 
 
-def _disturbances(args: argparse.Namespace, n: int) -> Disturbances:
-    torque = None
-    if args.torque_disturbance:
-        amp = args.torque_disturbance[0]
-        hz = args.torque_disturbance[1] if len(args.torque_disturbance) > 1 else 1.0
-
-        def torque(t: np.ndarray) -> np.ndarray:
-            return np.repeat((amp * np.sin(2 * np.pi * hz * t))[:, None], n, axis=1)
-
-    return Disturbances(friction_percent=args.friction, payload_mass=args.payload, torque=torque)
+def scenario_of(args: argparse.Namespace) -> Scenario:
+    """The scenario the arguments describe: the file (or the system's default), then the flags,
+    then ``--set``."""
+    if args.scenario is not None:
+        if args.system is not None:
+            raise ValueError("--system: the scenario file names its system; change it with --set system=...")
+        sc = Scenario.load(args.scenario)
+    else:
+        sc = default_scenario(load_model(args.system or _default_system()), args.path)
+    sc = sc.with_values(flag_values(args, sc), source="the command line")
+    return sc.with_values(args.set) if args.set else sc
 
 
 def run(args: argparse.Namespace) -> int:
-    model = load_model(args.system)
-    ctrl = paper_controller(model, args.controller, args.path, not args.no_projection, args.norm_bound)
-    if args.lam is not None:
-        ctrl = dataclasses.replace(ctrl, lam=args.lam)
-    if args.kd is not None:
-        ctrl = dataclasses.replace(ctrl, kd=args.kd)
+    sc = scenario_of(args)
+    if args.save_scenario is not None:
+        sc.save(args.save_scenario)
+    model, reference = prepare(sc)  # a path the arm cannot follow is refused here, before the run
+    label = f"{model.name} {sc.table('path')['kind']} {sc.controller}"
     try:
-        plant: str | list[float] = args.plant if args.plant in model.param_sets else numbers(args.plant)
-    except argparse.ArgumentTypeError as exc:
-        raise ValueError(
-            f"--plant: not a parameter set of {model.name!r} ({sorted(model.param_sets)}); {exc}"
-        ) from None
-    path = WaypointPath(args.waypoints) if args.waypoints is not None else paper_path(args.path)
-    label = f"{model.name} {path.name} {args.controller}"
-    try:
-        log = simulate(
-            model,
-            path,
-            ctrl,
-            plant=plant,
-            duration=args.duration,
-            dt=args.dt,
-            law=QuinticTimeLaw(args.T),
-            control_rate=args.control_rate,
-            disturbances=_disturbances(args, model.n),
-            error_bound=ERROR_BOUND if args.error_bound is None else args.error_bound,
-            progress=ProgressBar(label),
-        )
+        result = run_scenario(sc, progress=ProgressBar(label), model=model, reference=reference)
     except SimulationDiverged as exc:
         print(f"coopgen simulate: {exc}", file=sys.stderr)
         if args.out is not None:
-            write(args.out, exc.log, args)
+            _write(ScenarioRun(sc, model, reference, exc.log, list(getattr(reference, "notes", []))), args)
             end = exc.log.t[-1] if len(exc.log.t) else 0.0
             print(f"the log up to t = {end:.4f} s is in {args.out}", file=sys.stderr)
         return EXIT_STOPPED
-    print(json.dumps({label: log.metrics()}, indent=2))
+    for note in result.notes:
+        print(f"coopgen simulate: {note}", file=sys.stderr)
+    print(json.dumps({label: result.log.metrics()}, indent=2))
     if args.out is not None:
-        write(args.out, log, args)
+        _write(result, args)
     return 0
 
 
-def write(out: Path, log: SimulationLog, args: argparse.Namespace) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    log.save(out / "log.npz")
-    summary = {
-        "system": log.system,
-        "controller": log.controller,
-        "path": log.path,
-        "dt": log.dt,
-        "t_end": float(log.t[-1]) if len(log.t) else 0.0,
-        "complete": not log.message,
-        "message": log.message,
-        "metrics": log.metrics() if len(log.t) else None,
-        "arguments": {
-            k: (v.tolist() if isinstance(v, np.ndarray) else str(v) if isinstance(v, Path) else v)
-            for k, v in vars(args).items()
-            if k != "run"
-        },
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+def _write(result: ScenarioRun, args: argparse.Namespace) -> None:
+    from ..report import write_report
+
+    try:
+        write_report(result, args.out, plot=args.plot)
+    except RuntimeError as exc:  # no matplotlib: everything but the figures
+        print(f"coopgen simulate: figures skipped: {exc}", file=sys.stderr)
+        write_report(result, args.out, plot=False)

@@ -72,14 +72,15 @@ class SimulationLog:
             "max_abs_torque": np.abs(self.tau).max(axis=0).tolist(),
         }
 
-    def save(self, path: str | Path) -> Path:
-        """Write the log as a compressed ``.npz`` (arrays, the controller's signals, and the
-        metadata strings)."""
+    def save(self, path: str | Path, extra: dict[str, Array] | None = None) -> Path:
+        """Write the log as a compressed ``.npz`` (arrays, the controller's signals, the
+        metadata strings, and ``extra`` arrays, e.g. the tool's pose)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: v for k, v in vars(self).items() if isinstance(v, np.ndarray)}
         arrays.update(self.signals)
         arrays.update(e=self.e, ed=self.ed)
+        arrays.update(extra or {})
         meta = {k: np.array(getattr(self, k)) for k in ("system", "controller", "path", "dt", "message")}
         np.savez_compressed(path, **arrays, **meta)
         return path

@@ -1,0 +1,53 @@
+"""The flags of ``coopgen simulate`` as overrides of a scenario's fields."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..scenario import Scenario
+
+
+def flag_values(args: argparse.Namespace, sc: Scenario) -> dict[str, Any]:
+    """{dotted field: value} for every flag given (None removes a field)."""
+    out: dict[str, Any] = {}
+    controller = args.controller or sc.controller
+    if args.controller:
+        out["controller"] = args.controller
+    if args.path is not None and sc.table("path")["kind"] != args.path:
+        out["path.kind"] = args.path  # (a paper system's default is built for --path already)
+    if args.waypoints is not None:
+        out.update({"path.kind": "waypoints", "path.points": args.waypoints.tolist()})
+    simple = {
+        "duration": args.duration,
+        "dt": args.dt,
+        "path.T": args.T,
+        "control_rate": args.control_rate,
+        "disturbances.friction_percent": args.friction,
+        "disturbances.payload_mass": args.payload,
+        "error_bound": args.error_bound,
+        f"{controller}.lam": args.lam,
+        f"{controller}.kd": args.kd,
+    }
+    out.update({k: v for k, v in simple.items() if v is not None})
+    if args.plant is not None:
+        out["plant.parameters"] = _set_or_numbers(args.plant)
+        out["plant.scale"] = None  # the flag gives the true parameters themselves
+    if args.torque_disturbance:
+        amp, *rest = args.torque_disturbance
+        out["disturbances.torque_amplitude"] = amp
+        out["disturbances.torque_frequency"] = rest[0] if rest else 1.0
+    if args.no_projection:
+        out.update({"adaptive.pi_lo": None, "adaptive.pi_hi": None})
+    if args.norm_bound:
+        out["robust.norm_bound"] = True
+    if args.saturate:
+        out["saturate"] = True
+    return out
+
+
+def _set_or_numbers(text: str) -> str | list[float]:
+    try:
+        return [float(x) for x in text.replace(";", ",").split(",") if x.strip()]
+    except ValueError:
+        return text  # a parameter-set name; the model decides whether it has it
