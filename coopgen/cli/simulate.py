@@ -53,7 +53,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sim.add_argument("scenario", nargs="?", type=Path, help="a scenario TOML file")
     sim.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE",
-        help="override a field, e.g. --set adaptive.kd=[10,10,5] --set path.T=3 (VALUE in TOML; empty removes)",
+        help="override a field, e.g. --set adaptive.kd=[10,10,5] --set path.T=3 (TOML; empty removes)",
     )  # fmt: skip
     sim.add_argument("--system", help=f"a generated system, by name or folder (default: {_default_system()})")
     sim.add_argument("--controller", choices=sorted(CONTROLLERS))

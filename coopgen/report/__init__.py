@@ -76,9 +76,10 @@ def figures_of(run: ScenarioRun, tool: ToolTrack, out: Path) -> list[str]:
     )
     made.append(fig.tool_path_figure(tool, f"tool path ({label})", out / "tool_path.png"))
     if log.tau_arms is not None:
-        names = [f"arm {a.name}: {j}" for a in model.info.cooperative.arms for j in range(1, a.n_joints + 1)]
-        made.append(fig.torque_figure(model, log.t, log.tau_arms, names, f"every arm's joint torques ({label})",
-                                      out / "arm_torques.png"))  # fmt: skip
+        arms = model.info.cooperative.arms  # type: ignore[union-attr]
+        names = [f"arm {a.name}: {j}" for a in arms for j in range(1, a.n_joints + 1)]
+        title = f"every arm's joint torques ({label})"
+        made.append(fig.torque_figure(model, log.t, log.tau_arms, names, title, out / "arm_torques.png"))
     return [p.name for p in made]
 
 

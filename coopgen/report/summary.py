@@ -79,8 +79,8 @@ def markdown(summary: dict[str, Any], scenario_text: str, figures: list[str]) ->
             f"Tool: position error up to {tool['max_position_error_mm']:.4g} mm, {what} up to "
             f"{tool['max_angle_error_deg']:.4g} deg"
             + (
-                f"; after the first {tool['settle_s']:g} s up to {tool['max_position_error_after_settle_mm']:.4g}"
-                f" mm and {tool['max_angle_error_after_settle_deg']:.4g} deg."
+                f"; after the first {tool['settle_s']:g} s up to "
+                f"{tool['max_position_error_after_settle_mm']:.4g} mm and {tool['max_angle_error_after_settle_deg']:.4g} deg."
                 if "settle_s" in tool
                 else "."
             )
