@@ -69,8 +69,11 @@ def figures_of(run: ScenarioRun, tool: ToolTrack, out: Path) -> list[str]:
     elif "u" in log.signals:
         pi0 = np.asarray(run.scenario.table(log.controller).get("pi0", "nominal"), dtype=object)
         base = model.param_sets[str(pi0)] if pi0.ndim == 0 else np.asarray(pi0, dtype=float)
-        made.append(fig.parameter_figure(model, log.t, base + log.signals["u"], "pi0 + u", plant,
-                                         f"robust law's parameters ({label})", out / "parameters.png"))  # fmt: skip
+        title = f"robust law's parameters ({label})"
+        values = base + log.signals["u"]
+        made.append(
+            fig.parameter_figure(model, log.t, values, "pi0 + u", plant, title, out / "parameters.png")
+        )
     made.append(
         fig.lyapunov_figure(log, ctrl.lyapunov_latex, f"Lyapunov function ({label})", out / "lyapunov.png")
     )

@@ -77,13 +77,7 @@ def markdown(summary: dict[str, Any], scenario_text: str, figures: list[str]) ->
         what = "orientation error" if tool["orientation_task"] else "orientation against q_d's"
         lines.append(
             f"Tool: position error up to {tool['max_position_error_mm']:.4g} mm, {what} up to "
-            f"{tool['max_angle_error_deg']:.4g} deg"
-            + (
-                f"; after the first {tool['settle_s']:g} s up to "
-                f"{tool['max_position_error_after_settle_mm']:.4g} mm and {tool['max_angle_error_after_settle_deg']:.4g} deg."
-                if "settle_s" in tool
-                else "."
-            )
+            f"{tool['max_angle_error_deg']:.4g} deg" + (_settled(tool) if "settle_s" in tool else ".")
         )
         lines.append("")
     if summary["notes"]:
@@ -92,3 +86,8 @@ def markdown(summary: dict[str, Any], scenario_text: str, figures: list[str]) ->
         lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]
     lines += ["## Scenario", "", "```toml", scenario_text.rstrip(), "```", ""]
     return "\n".join(lines)
+
+
+def _settled(tool: dict[str, Any]) -> str:
+    mm, deg = tool["max_position_error_after_settle_mm"], tool["max_angle_error_after_settle_deg"]
+    return f"; after the first {tool['settle_s']:g} s up to {mm:.4g} mm and {deg:.4g} deg."
