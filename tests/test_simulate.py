@@ -340,7 +340,10 @@ def test_reproduce_writes_figures_json_and_markdown(tmp_path, model):
                 assert len(figures[key]) == 3 and all(x >= 0 for x in figures[key])
             assert figures["rms_error_deg"] <= figures["max_abs_error_deg"]
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
-    assert len(pngs) == 10 and {f"fig{k}" for k in range(2, 8)} <= {p.split("_")[0] for p in pngs}
+    assert len(pngs) == 22 and {f"fig{k}" for k in range(2, 8)} <= {p.split("_")[0] for p in pngs}
+    # per case: the joints against the reference and the torque
+    assert {f"{f}_{path}_{kind}.png" for f in ("joints", "torque") for path in ("line", "semicircle")
+            for kind in ("adaptive", "robust", "computed_torque")} <= set(pngs)  # fmt: skip
     md = (tmp_path / "results.md").read_text()
     # The RMS claim of each path, decided again here from the figures.
     for path in ("line", "semicircle"):

@@ -1,8 +1,10 @@
 """``coopgen derive FILE... --out DIR``: derive descriptions (TOML, or URDF) into ``DIR/<name>/``.
 
-Each system's folder gets its CasADi Functions, its C, ``model.json`` and a copy of the normalised
-description; nothing else in ``DIR`` is touched. Progress is printed per stage, and the time per
-stage at the end. Needs the ``derive`` extra (sympy, jinja2): ``pip install 'coopgen[derive]'``.
+Each system's folder gets its CasADi Functions, its C, ``model.json``, a copy of the normalised
+description and ``scenario.toml``, a default scenario computed from the model (a start for tuning,
+not tuned: ``coopgen simulate DIR/<name>/scenario.toml``); nothing else in ``DIR`` is touched.
+Progress is printed per stage, and the time per stage at the end. Needs the ``derive`` extra
+(sympy, jinja2): ``pip install 'coopgen[derive]'``.
 """
 
 from __future__ import annotations
@@ -66,7 +68,25 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"wrote {', '.join(sorted(timings)) or 'nothing new'} into {out} in {time.perf_counter() - t0:.1f} s"
     )
+    write_scenarios(out, sorted(timings))
     if times.seconds:
         print(f"stages: {times.summary()}")
     print(f"load it with coopgen.load_model({str(out / '<name>')!r}) or COOPGEN_PATH={out}")
     return 0
+
+
+def write_scenarios(out: Path, names: list[str]) -> None:
+    """A default scenario in each system folder just written (and in any that lacks one)."""
+    from ..model import load_model
+    from ..scenario import write_default_scenario
+    from ..scenario.defaults import FILE
+
+    for folder in sorted(p.parent for p in out.glob("*/model.json")):
+        if folder.name not in names and (folder / FILE).is_file():
+            continue
+        try:
+            write_default_scenario(load_model(folder))
+        except ValueError as exc:  # a model with no default path: the system is still usable
+            print(f"  {folder.name}: no default scenario ({exc})", file=sys.stderr)
+            continue
+        print(f"  {folder.name}: default scenario {folder / FILE} (a start for tuning, not tuned)")

@@ -1,5 +1,6 @@
 """The figures of ``coopgen reproduce``: Figs. 2-7 (one per joint and path, every controller on one
-axes), pi_hat(t) and V(t) per path."""
+axes), pi_hat(t) and V(t) per path, and per case the joints against their reference and the torque
+with its limits."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..plots import error_figure, lyapunov_figure, parameter_figure
+from ..report.figures import joints_figure, torque_figure
 from .scenario import FIGURES
 
 if TYPE_CHECKING:
@@ -33,6 +35,16 @@ def reproduce_figures(logs: dict[str, dict[str, SimulationLog]], out: Path, mode
                 out / f"pi_hat_{path}.png",
             )
             names.append(f.name)
+        for kind, log in by_ctrl.items():
+            label = f"{path}, {kind} ({model.name})"
+            joints = joints_figure(
+                model, log, f"joints against the reference, {label}", out / f"joints_{path}_{kind}.png"
+            )
+            torque = torque_figure(
+                model, log.t, log.tau, model.joint_names, f"torque, {label}",
+                out / f"torque_{path}_{kind}.png", model.limits.effort,
+            )  # fmt: skip
+            names += [joints.name, torque.name]
         names.append(
             lyapunov_figure(
                 by_ctrl, f"Lyapunov function, {path} ({model.name})", out / f"lyapunov_{path}.png"
