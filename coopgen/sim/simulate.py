@@ -106,7 +106,7 @@ def simulate(
     model: Model,
     path: Path,
     controller: Controller,
-    plant: str | ArrayLike = "table2",
+    plant: str | ArrayLike | None = None,
     duration: float = 3.0,
     dt: float = 1e-4,
     law: QuinticTimeLaw | None = None,
@@ -127,7 +127,8 @@ def simulate(
     checked against the joint limits before the run. ``saturate``: clip the applied torque to the
     joints' effort limits (the log keeps the commanded torque and counts where the clip acted).
 
-    ``plant``: the true parameters (set name or vector). ``regressor``: the controller's Y, a
+    ``plant``: the true parameters (set name or vector; default the paper's table2, or the nominal
+    set of a system without it). ``regressor``: the controller's Y, a
     CasADi Function (q, qd, v, a) -> n x p; by default the model's own. ``q0``, ``qd0``: initial
     state (default: on the reference, at rest). Raises :class:`SimulationDiverged` (with the log
     so far) when the state becomes non-finite or some |e_i| exceeds ``error_bound`` rad."""
@@ -137,6 +138,8 @@ def simulate(
         raise InputError(f"error_bound: expected a positive angle in rad (or inf), got {error_bound!r}")
     n = model.n
     dist = disturbances or Disturbances()
+    if plant is None:
+        plant = "table2" if "table2" in model.param_sets else "nominal"
     s = setup_run(model, controller, plant, dist, regressor, saturate)
     steps, grid = reference_times(duration, dt)
     hold = _hold(control_rate, dt)
