@@ -49,7 +49,12 @@ class Scenario:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-        return cls(data, str(path), path.resolve().parent)
+        lead = []
+        for line in text.splitlines():
+            if not line.startswith("#"):
+                break
+            lead.append(line[2:] if line.startswith("# ") else line[1:])
+        return cls(data, str(path), path.resolve().parent, "\n".join(lead) or HEADER)
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the scenario as TOML; a relative system path is rewritten for the new folder."""
@@ -91,7 +96,8 @@ class Scenario:
                 node.pop(key, None)
             else:
                 node[key] = value
-        return Scenario(data, f"{self.source} with {source}", self.folder, self.header)
+        name = self.source if self.source.endswith(f" with {source}") else f"{self.source} with {source}"
+        return Scenario(data, name, self.folder, self.header)
 
     @property
     def controller(self) -> str:

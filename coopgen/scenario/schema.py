@@ -38,9 +38,11 @@ def field_error(source: str, table: str, data: dict[str, Any], exc: Exception) -
     text = str(exc)
     name, _, why = text.partition(": ")
     keys = [k.strip() for k in name.split(",")]
-    if why and all(k in data for k in keys):
+    known = TABLES.get(table, TOP)
+    if why and all(k in known or k in data for k in keys) and any(k in data for k in keys):
         dotted = ", ".join(f"{table}.{k}" if table else k for k in keys)
-        return ScenarioError(f"{source}: field {dotted!r} = {shown(data[keys[0]])}: {why}")
+        value = next(data[k] for k in keys if k in data)
+        return ScenarioError(f"{source}: field {dotted!r} = {shown(value)}: {why}")
     return ScenarioError(f"{source}: [{table}]: {text}")
 
 
