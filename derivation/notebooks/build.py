@@ -2,14 +2,18 @@
 
 Each ``NN_*.py`` (jupytext percent format) is converted to a notebook, executed top to bottom by
 a fresh kernel of this very interpreter (so the venv's packages, never a globally registered
-kernel), and written to ``DIR`` as ``.ipynb`` and ``.html``. Any cell that raises, or runs longer
-than the per-cell limit, fails the build. The tests call :func:`execute` the same way.
+kernel), and written to ``DIR`` as ``.ipynb`` and ``.html``. The HTML renders offline: its
+formulas are MathML, made at build time (``offline.py``), and it loads nothing from the network.
+Any cell that raises, or runs longer than the per-cell limit, or a formula that cannot be
+rendered, fails the build. The tests call :func:`execute` the same way.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -31,7 +35,12 @@ class _ThisInterpreter(KernelSpecManager):
     def get_kernel_spec(self, kernel_name: str) -> KernelSpec:
         from ipykernel.kernelspec import RESOURCES, get_kernel_dict
 
-        return KernelSpec(resource_dir=RESOURCES, **get_kernel_dict())
+        spec = get_kernel_dict()
+        # Frozen standard-library modules make the kernel's debugger warn on every start; the
+        # notebooks never debug, so the kernel runs without them (and says nothing).
+        spec["argv"] = [spec["argv"][0], "-Xfrozen_modules=off", *spec["argv"][1:]]
+        spec["env"] = {**spec.get("env", {}), "PYDEVD_DISABLE_FILE_VALIDATION": "1"}
+        return KernelSpec(resource_dir=RESOURCES, **spec)
 
 
 def notebook_paths() -> list[Path]:
@@ -44,20 +53,35 @@ def execute(path: Path, timeout: int = CELL_TIMEOUT) -> nbformat.NotebookNode:
     directory, and return the executed notebook; raise ``nbclient`` 's error on a failing cell."""
     nb = jupytext.read(path)
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-    km = KernelManager(kernel_name="python3", kernel_spec_manager=_ThisInterpreter())
+    # IPC sockets in a private folder: the kernel is local, and over TCP it warns that the channel
+    # is unencrypted on every start.
+    sockets = tempfile.mkdtemp(prefix="coopgen-kernel-")
+    km = KernelManager(
+        kernel_name="python3", kernel_spec_manager=_ThisInterpreter(), transport="ipc",
+        ip=str(Path(sockets) / "kernel"),
+    )  # fmt: skip
     client = NotebookClient(
         nb, km=km, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(ROOT)}}
     )
-    client.execute()
+    try:
+        client.execute()
+    finally:
+        shutil.rmtree(sockets, ignore_errors=True)
     return nb
 
 
+class FormulaError(ValueError):
+    """A formula of a notebook that cannot be rendered to MathML."""
+
+
 def write(nb: nbformat.NotebookNode, out: Path, stem: str) -> None:
-    from nbconvert import HTMLExporter
+    from .offline import offline_html
 
     out.mkdir(parents=True, exist_ok=True)
     nbformat.write(nb, out / f"{stem}.ipynb")
-    html, _ = HTMLExporter().from_notebook_node(nb)
+    html, failed = offline_html(nb)
+    if failed:
+        raise FormulaError(f"{stem}: {len(failed)} formula(s) cannot be rendered, the first: {failed[0]!r}")
     (out / f"{stem}.html").write_text(html)
 
 
@@ -80,12 +104,12 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         try:
             nb = execute(path)
-        except CellExecutionError as exc:
+            write(nb, args.out, path.stem)
+        except (CellExecutionError, FormulaError) as exc:
             # Keep going: one broken notebook should not hide the state of the others.
             print(f"  {path.stem:<24} FAILED\n{exc}", file=sys.stderr)
             failed.append(path.stem)
             continue
-        write(nb, args.out, path.stem)
         print(f"  {path.stem:<24} {time.perf_counter() - t0:6.1f} s")
     print(f"wrote {len(paths) - len(failed)} notebooks to {args.out} in {time.perf_counter() - total:.1f} s")
     if failed:
