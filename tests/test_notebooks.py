@@ -7,6 +7,8 @@ has the same time limit as in ``make docs``.
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from coopgen_derive.notebooks.build import CELL_TIMEOUT, execute, notebook_paths
 
@@ -31,6 +33,35 @@ def test_notebook_executes(path) -> None:
     assert any(cell.cell_type == "code" and "assert" in cell.source for cell in nb.cells[-3:]), (
         f"{path.name}: the notebook must end with assertions against the generated code"
     )
+    # The page renders offline: every formula is MathML, nothing is loaded from the network.
+    from coopgen_derive.notebooks.offline import offline_html
+
+    page, failed = offline_html(nb)
+    assert not failed, f"{path.name}: formulas latex2mathml cannot read: {failed[:3]}"
+    assert not re.findall(r'(?:src|href)="(?:https?:)?//', page) and "mathjax" not in page.lower()
+    assert (
+        page.count("<math")
+        >= sum(cell.source.count("$") // 2 for cell in nb.cells if cell.cell_type == "markdown") // 2
+    )
+
+
+def test_formulas_become_mathml_outside_code_only():
+    from coopgen_derive.notebooks.offline import offline_html
+    from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook, new_output
+
+    nb = new_notebook()
+    nb.cells.append(
+        new_markdown_cell(r"mass $m_2$, $$H = \begin{bmatrix} a & b \\ c & d\end{bmatrix}$$, `$x$`")
+    )
+    cell = new_code_cell("x = '$y$'")
+    latex = r"$\displaystyle \left[\begin{matrix}\dot{q}_{1} & \frac{\pi_{5}}{2}\end{matrix}\right]$"
+    cell.outputs = [new_output("display_data", data={"text/latex": latex, "text/plain": "x"})]
+    nb.cells.append(cell)
+    page, failed = offline_html(nb)
+    assert not failed and page.count("<math") == 3
+    assert "<mfrac>" in page and "<mtable>" in page and "<code>$x$</code>" in page
+    _, failed = offline_html(new_notebook(cells=[new_markdown_cell(r"$\notacommand{x}$")]))
+    assert failed == [r"\notacommand{x}"]
 
 
 def test_tidy_rewrites_exactly_and_vanishes_decides_identities() -> None:

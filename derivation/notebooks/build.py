@@ -66,6 +66,10 @@ def execute(path: Path, timeout: int = CELL_TIMEOUT) -> nbformat.NotebookNode:
     try:
         client.execute()
     finally:
+        # The client shuts down only kernels it started itself; this one is ours to end (else it
+        # lingers until this process exits, then warns that its parent has gone).
+        if km.has_kernel:
+            km.shutdown_kernel(now=True)
         shutil.rmtree(sockets, ignore_errors=True)
     return nb
 

@@ -3,8 +3,9 @@
 themselves. The page template (``templates/offline``) is JupyterLab's without its script loads.
 
 Formulas are the TeX of markdown cells and markdown outputs (``$...$``, ``$$...$$``, outside code)
-and the ``text/latex`` outputs of IPython's ``Math``. One that latex2mathml cannot read is kept as
-code and counted, so that the build can refuse it.
+and the ``text/latex`` outputs of IPython's ``Math``. One that latex2mathml cannot read (a parse
+error, or a command it does not know and would print as text) is kept as code and counted, so
+that the build can refuse it.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ TEMPLATES = Path(__file__).resolve().parent / "templates"
 CODE = re.compile(r"(```.*?```|`[^`\n]*`)", re.S)  # fenced blocks and inline code: no math inside
 DISPLAY = re.compile(r"\$\$(.+?)\$\$", re.S)
 INLINE = re.compile(r"(?<![\\$])\$(?!\$)([^$\n]+?)(?<!\\)\$")
+UNKNOWN = re.compile(r">\\[A-Za-z]+<")  # a command latex2mathml does not know, left as text
 
 
 class Formulas:
@@ -32,10 +34,13 @@ class Formulas:
     def mathml(self, tex: str, display: bool) -> str:
         tex = tex.strip()
         try:
-            return convert(tex, display="block" if display else "inline")
+            out = convert(tex, display="block" if display else "inline")
         except Exception:  # noqa: BLE001 - latex2mathml raises many kinds; the formula is reported
+            out = ""
+        if not out or UNKNOWN.search(out):
             self.failed.append(tex)
             return f"<code>{html.escape(tex)}</code>"
+        return out
 
     def markdown(self, text: str) -> str:
         parts = CODE.split(text)
