@@ -225,3 +225,20 @@ def test_saturation_clips_the_applied_torque_and_is_logged():
     qdd0 = model.forward_dynamics(clipped.q[0], clipped.qd[0], np.clip(clipped.tau[0], -effort, effort))
     np.testing.assert_allclose((clipped.qd[1] - clipped.qd[0]) / 1e-4, qdd0, rtol=0.05, atol=0.5)
     assert not np.allclose(clipped.q[-1], free.q[-1])
+
+
+def test_the_object_keeps_its_grasp_offset_from_arm_1s_tool():
+    """'paper': the bar translates with the tool points, its centre midway between the arms'
+    contacts, 0.25 m from arm 1's along +y (arm 1's base frame); 'facing': at the nominal pose the
+    object is where the description puts it."""
+    from coopgen.report.tool import object_origin, poses
+
+    paper = load_model("paper")
+    q = np.array([paper.ik(p) for p in ([0.4, -0.3, 0.3], [0.45, 0.1, 0.5], [0.35, 0.0, 0.6])])
+    p, R = poses(paper, q)
+    np.testing.assert_allclose(object_origin(paper, p, R), p + [0.0, 0.25, 0.0], atol=1e-15)
+    facing = load_model("facing")
+    p, R = poses(facing, facing.q_nominal[None, :])
+    coop = facing.info.cooperative
+    expected = np.asarray(coop.object.nominal_origin) - np.asarray(coop.arms[0].base_origin)
+    np.testing.assert_allclose(object_origin(facing, p, R)[0], expected, atol=1e-12)

@@ -162,6 +162,12 @@ def tool_path_figure(tool: ToolTrack, title: str, path: Path) -> Path:
     for points, style, label in curves:
         ax.plot(*(points[k] * 1e3).T, style, lw=1.3, label=label)
     ax.scatter(*(tool.p_des[0] * 1e3), color="k", s=12)
+    # Equal scales on the three axes, so that a path looks as it is (a small deviation small).
+    every = np.vstack([c[0] for c in curves]) * 1e3
+    centre, half = (every.max(axis=0) + every.min(axis=0)) / 2, max(np.ptp(every, axis=0).max() / 2, 1.0)
+    for axis, c in zip("xyz", centre):
+        getattr(ax, f"set_{axis}lim")(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1))
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")
