@@ -132,3 +132,12 @@ def test_installed_derive_extra_derives_a_description_that_loads_back(installed)
     ).split()
     assert Path(by_path) == out / "planar-2link" and Path(by_name) == out / "planar-2link"
     assert float(h00) > 0
+    # derive wrote the system's default scenario beside it, and it runs from anywhere
+    scenario = out / "planar-2link" / "scenario.toml"
+    assert "a start for tuning, not tuned" in scenario.read_text()
+    printed = _run(
+        [str(installed["bin"] / "coopgen"), "simulate", str(scenario), "--set", "duration=0.2"],
+        installed["cwd"],
+        env,
+    )
+    assert "planar-2link joint adaptive" in printed
