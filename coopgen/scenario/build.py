@@ -91,11 +91,11 @@ def reference(sc: Scenario, model: Model, grid: Array) -> JointReference:
     p = sc.table("path")
     source = sc.source
     if p["kind"] == "joint":
+        _need(source, p, "points")
         try:
-            path = JointPath(np.asarray(p.get("points")), _opt(p, "times"), p.get("segment", 2.0))
+            path = JointPath(np.asarray(p["points"]), _opt(p, "times"), p.get("segment", 2.0))
         except ValueError as exc:
             raise field_error(source, "path", p, exc) from None
-        _need(source, p, "points")
         try:
             return joint_path_reference(model, path, grid)
         except TrajectoryError:
