@@ -246,6 +246,8 @@ RUN_ARGS: dict[str, Arg] = _args(
     Arg("plant_pi", ("p",), "SI (kg, kg m, kg m^2)", "the plant's (true) parameters"),
     Arg("friction", (), "1", "joint friction: the fraction of |tau_i| lost against the motion, 0..1"),
     Arg("friction_speed", (), "rad/s", "v_s of the friction's tanh(q'_i / v_s), > 0"),
+    Arg("effort", ("n",), "N m or N", "the joints' effort limits, >= 0: the joints apply the "
+        "controller's torque clipped to +-effort (before the friction), or NULL: no clip", nullable=True),
     Arg("dt", (), "s", "the RK4 step, > 0"),
     Arg("steps", (), "", "number of RK4 steps, >= 1", integer=True),
     Arg("hold", (), "", "the control is sampled every hold steps and held (zero-order); 1: at every "
@@ -260,7 +262,7 @@ RUN_ARGS: dict[str, Arg] = _args(
     Arg("stopped_at", (), "", "steps when the run completed, else the step of the first state it "
         "could not continue from (the log holds the steps before it)", integer=True),
 )  # fmt: skip
-RUN_INPUTS = ("regressor", "ref", "dist", "plant_pi", "friction", "friction_speed", "dt", "steps", "hold",
-              "decimation", "error_bound")  # fmt: skip
+RUN_INPUTS = ("regressor", "ref", "dist", "plant_pi", "friction", "friction_speed", "effort", "dt", "steps",
+              "hold", "decimation", "error_bound")  # fmt: skip
 RUN_OUTPUTS = ("log_q", "log_qd", "log_tau", "log_V")
 RUN_RESULTS = ("q_stop", "stopped_at")

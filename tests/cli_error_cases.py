@@ -61,12 +61,24 @@ CASES: list[Case] = [
     sim("lam-nan", "--lam 50,nan,50", "argument --lam: expected comma-separated finite numbers"),
     sim("waypoints-2d", "--waypoints 0.4,0;0.5,0.1", "argument --waypoints: expected 'x,y,z; x,y,z; ...'"),
     sim("unknown-controller", "--controller pid", "argument --controller: invalid choice: 'pid'"),
-    sim("unknown-option", "--speed 2", "unrecognized arguments: --speed 2"),
+    sim("unknown-option", "--speed 2", "unrecognized arguments: --speed"),
     sim("unknown-system", "--system paper-arms", "system 'paper-arms': not found"),
-    sim("unknown-plant", "--system paper-arm --plant table9", "--plant: not a parameter set of 'paper-arm'"),
-    sim("plant-too-short", "--system paper-arm --plant 1,2,3", "plant: expected shape (8,), got (3,)"),
+    sim(
+        "unknown-plant",
+        "--system paper-arm --plant table9",
+        "field 'plant.parameters' = 'table9': no parameter set 'table9'",
+    ),
+    sim(
+        "plant-too-short",
+        "--system paper-arm --plant 1,2,3",
+        "'plant.parameters' = [1.0, 2.0, 3.0]: expected shape (8,), got (3,)",
+    ),
     sim("torque-three-numbers", "--system paper-arm --torque-disturbance 1,2,3", "expected AMP or AMP,HZ"),
-    sim("lam-wrong-length", "--system paper-arm --lam 1,2", "lam: expected shape (3,), got (2,)"),
+    sim(
+        "lam-wrong-length",
+        "--system paper-arm --lam 1,2",
+        "field 'adaptive.lam' = [1.0, 2.0]: expected shape (3,), got (2,)",
+    ),
     sim("semicircle-two-joints", "--system planar-2link --path semicircle", "has 2 joints, no 3-D tool path"),
     sim(
         "waypoints-out-of-reach",

@@ -185,7 +185,8 @@ def _run_args(model, steps: int = 20) -> dict:
         "q0": model.q_nominal, "qd0": np.zeros(n), "pi_hat": ctrl.pi_hat0, "lambda": ctrl.lam,
         "kd": ctrl.kd, "kpi": ctrl.kpi, "pi_lo": ctrl.pi_lo, "pi_hi": ctrl.pi_hi, "regressor": None,
         "ref": np.tile(np.concatenate([model.q_nominal, np.zeros(2 * n)]), (grid, 1)), "dist": None,
-        "plant_pi": model.param_sets["table2"], "friction": 0.0, "friction_speed": 0.01, "dt": 1e-3,
+        "plant_pi": model.param_sets["table2"], "friction": 0.0, "friction_speed": 0.01, "effort": None,
+        "dt": 1e-3,
         "steps": steps, "hold": 1, "decimation": 1, "error_bound": 0.5,
     }  # fmt: skip
 
@@ -194,13 +195,16 @@ def _run_args(model, steps: int = 20) -> dict:
     "name, value",
     [("steps", 0), ("hold", 0), ("decimation", -1), ("dt", 0.0), ("dt", np.nan), ("friction", 1.5),
      ("friction_speed", 0.0), ("error_bound", 0.0), ("error_bound", np.nan), ("ref", np.nan),
-     ("q0", np.inf), ("plant_pi", np.nan), ("kpi", 0.0), ("pi_lo", None)],
+     ("q0", np.inf), ("plant_pi", np.nan), ("kpi", 0.0), ("pi_lo", None), ("effort", -1.0),
+     ("effort", np.nan)],
 )  # fmt: skip
 def test_simulator_refuses_each_bad_argument_by_its_position(model, name, value):
     backend = compiled(model)
     spec = paper_controller(model, "adaptive", "line").simulation
     args = _run_args(model)
-    if isinstance(args[name], np.ndarray) and value is not None:
+    if name == "effort":  # no clip by default: one limit below zero, or not a number
+        args[name] = np.array([100.0, value, 100.0])
+    elif isinstance(args[name], np.ndarray) and value is not None:
         args[name] = args[name].copy()
         args[name].flat[len(args[name].flat) // 2] = value
     else:

@@ -18,7 +18,7 @@ from errors_doc import COMMAND_LINE, DOCS, command_line_section, section_of
 
 import coopgen
 from coopgen.cli import main
-from coopgen.paper.scenario import default_scenario
+from coopgen.scenario import default_scenario
 from coopgen.sim import ERROR_BOUND
 
 SYSTEMS = coopgen.available_models()
@@ -122,15 +122,15 @@ def test_facing_runs_with_every_default(capsys) -> None:
 
 def test_default_tasks_lie_in_the_documented_frame() -> None:
     """Tool points are of the first arm's tool in that arm's base frame: for the paper's systems
-    the paper's positions 1 and 2, for facing a line through the nominal grasp."""
-    paper = default_scenario(coopgen.load_model("paper"))
-    assert paper.start == (0.40, -0.30, 0.30) and paper.end == (0.40, 0.30, 0.60) and paper.space == "tool"
+    the paper's positions 1 and 2, for facing a line that starts at the nominal grasp."""
+    path = default_scenario(coopgen.load_model("paper")).table("path")
+    assert path["p1"] == [0.40, -0.30, 0.30] and path["p2"] == [0.40, 0.30, 0.60]
     facing = coopgen.load_model("facing")
-    scenario = default_scenario(facing)
-    middle = (np.array(scenario.start) + np.array(scenario.end)) / 2
-    assert np.allclose(middle, facing.tool_position(facing.q_nominal).ravel(), atol=1e-9)
-    planar = default_scenario(coopgen.load_model("planar-2link"))
-    assert planar.space == "joint" and len(planar.start) == 2
+    path = default_scenario(facing).table("path")
+    assert path["relative"] and path["p1"] == [0.0, 0.0, 0.0]  # from the tool point at q_start
+    assert np.allclose(path["q_start"], facing.q_nominal, atol=1e-3)
+    planar = default_scenario(coopgen.load_model("planar-2link")).table("path")
+    assert planar["kind"] == "joint" and all(len(p) == 2 for p in planar["points"])
     assert "first arm in that arm's base frame" in " ".join(_help("simulate").split())
 
 

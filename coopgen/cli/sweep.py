@@ -9,24 +9,21 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..model import BACKENDS, fastest_backend
 from ..paper.scenario import CONTROLLERS
 from ..sim import ERROR_BOUND
 from ..sweep import SweepSpec, run_sweep
 from ..sweep.executors import EXECUTORS
-from . import simulate
+from .arguments import non_negative, numbers, percent, positive, positive_or_inf, waypoints
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    # simulate's flags, as simulate's own parser defines them, then the sweep's
-    scratch = argparse.ArgumentParser(add_help=False).add_subparsers()
-    simulate.add_parser(scratch)
     p = sub.add_parser(
         "sweep",
         help="run a scenario many times: parameters from the Section VII box, gains on a grid",
         description=__doc__,
-        parents=[scratch.choices["simulate"]],
-        conflict_handler="resolve",
     )
+    _run_flags(p)
     p.add_argument("--out", type=Path, required=True, help="folder for runs.parquet, sweep.json, summary.png")
     p.add_argument("--samples", type=int, default=100, help="parameter draws (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="of numpy's default generator (default: %(default)s)")
@@ -45,6 +42,30 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-plots", action="store_true", help="skip summary.png")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
+
+
+def _run_flags(p: argparse.ArgumentParser) -> None:
+    """What every run of the sweep shares: the flags of ``coopgen simulate``'s paper scenario."""
+    d = SweepSpec()
+    p.add_argument("--system", default=d.system, help="generated system (default: %(default)s)")
+    p.add_argument("--controller", choices=CONTROLLERS, default=d.controllers[0])
+    p.add_argument("--path", choices=("line", "semicircle"), default=d.path, help="(default: %(default)s)")
+    p.add_argument("--waypoints", type=waypoints, help="a path through 'x,y,z; x,y,z; ...' (m)")
+    p.add_argument("--duration", type=positive, default=d.duration, help="s (default: %(default)s)")
+    p.add_argument("--dt", type=positive, default=d.dt, help="RK4 step, s (default: %(default)s)")
+    p.add_argument("--T", type=positive, default=d.T, help="the motion's duration, s (default: %(default)s)")
+    p.add_argument("--plant", help="the parameters not drawn: a set name or numbers")
+    p.add_argument("--control-rate", type=positive, help="sampled control (Hz), zero-order hold")
+    p.add_argument("--friction", type=percent, default=d.friction, help="joint friction, %% of the torque")
+    p.add_argument("--payload", type=non_negative, default=d.payload, help="extra object mass, kg")
+    p.add_argument("--torque-disturbance", type=numbers, metavar="AMP[,HZ]", help="AMP sin(2 pi HZ t) N m")
+    p.add_argument("--lam", type=numbers, help="override Lambda's diagonal")
+    p.add_argument("--kd", type=numbers, help="override K_D's diagonal")
+    p.add_argument("--no-projection", action="store_true", help="adaptive: no projection box")
+    p.add_argument("--norm-bound", action="store_true", help="robust: Eq. 27 instead of Eq. 30")
+    p.add_argument("--error-bound", type=positive_or_inf, help=f"rad (default: {ERROR_BOUND})")
+    p.add_argument("--backend", choices=BACKENDS, default=fastest_backend(), help="the model's backend")
+    p.add_argument("--engine", default=d.engine, help="auto (the C when it can), c, casadi or python")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -57,62 +57,29 @@ FIGURES = {
 }
 
 
-# --- the task a system runs when none is given -------------------------------------------------
-# Tool points are of the tool of the first arm, in that arm's base frame (the frame of
-# Model.tool_position and of --waypoints), metres.
-DEFAULT_TASKS: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
-    "paper": (PAPER_P1, PAPER_P2),
-    "paper-arm": (PAPER_P1, PAPER_P2),
-    # 0.1 m either side of the nominal grasp (0.5, 0, 0.6): arm B keeps its contact all along
-    "facing": ((0.50, -0.10, 0.55), (0.50, 0.10, 0.65)),
-}
-FALLBACK_HALF_LENGTH = 0.05  # m: other 3-joint chains move this far either side of a home pose
-JOINT_HALF_MOVE = 0.2  # rad (or m): chains of other sizes move their joints this far, in joint space
 ESTIMATE_FACTOR = 1.5  # a system without the paper's tables: the controllers' prior is 1.5 x nominal
 PAPER_SETS = ("table2", "table3", "table4")
 
 
 @dataclass(frozen=True)
-class Scenario:
-    """What ``coopgen simulate`` runs on a system unless told otherwise.
+class Priors:
+    """What the controllers start from: ``estimate`` (pi_hat(0), pi0), the adaptive law's
+    projection ``box`` and the robust law's bound ``rho``; each a parameter-set name or numbers."""
 
-    ``start``, ``end``: the task's end points; tool points (m, in the first arm's base frame) when
-    ``space`` is ``"tool"``, joint positions when it is ``"joint"`` (a chain that is not 3 joints
-    has no 3-D tool path). ``plant``: the true parameters; ``estimate``: the controllers' prior
-    (pi_hat(0), pi0); ``box``: the adaptive law's projection box; ``rho``: the robust law's bound.
-    Each is a parameter set name or numbers."""
-
-    start: tuple[float, ...]
-    end: tuple[float, ...]
-    space: str
-    plant: str | tuple[float, ...]
     estimate: str | tuple[float, ...]
     box: tuple[str | tuple[float, ...], str | tuple[float, ...]]
     rho: str | tuple[float, ...]
 
 
-def default_scenario(model: Model) -> Scenario:
-    """The scenario of ``model``: the paper's for its systems, a short motion near a pose inside
-    the workspace for the others (see :data:`DEFAULT_TASKS`). Scenario files can replace this."""
+def priors(model: Model) -> Priors:
+    """The paper's tables where the system has them (Table III, [Table II, Table III], Table IV),
+    else 1.5 x the nominal set, the box between the two and a rho that covers the difference."""
     if all(name in model.param_sets for name in PAPER_SETS):
-        plant, estimate, box, rho = "table2", "table3", ("table2", "table3"), "table4"
-    else:
-        nominal = model.param_sets["nominal"]
-        prior = ESTIMATE_FACTOR * nominal
-        plant, estimate = "nominal", tuple(prior.tolist())
-        box = (tuple(np.minimum(nominal, prior).tolist()), tuple(np.maximum(nominal, prior).tolist()))
-        rho = tuple((1.2 * np.abs(prior - nominal)).tolist())  # covers the prior's error
-    if model.n != 3:
-        home = model.q_nominal
-        start, end, space = home - JOINT_HALF_MOVE, home + JOINT_HALF_MOVE, "joint"
-    elif model.name in DEFAULT_TASKS:
-        start, end = (np.asarray(p, dtype=float) for p in DEFAULT_TASKS[model.name])
-        space = "tool"
-    else:
-        centre = model.tool_position(_home(model)).ravel()
-        offset = FALLBACK_HALF_LENGTH * np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
-        start, end, space = centre - offset, centre + offset, "tool"
-    return Scenario(tuple(start.tolist()), tuple(end.tolist()), space, plant, estimate, box, rho)
+        return Priors("table3", ("table2", "table3"), "table4")
+    nominal = model.param_sets["nominal"]
+    prior = ESTIMATE_FACTOR * nominal
+    box = (tuple(np.minimum(nominal, prior).tolist()), tuple(np.maximum(nominal, prior).tolist()))
+    return Priors(tuple(prior.tolist()), box, tuple((1.2 * np.abs(prior - nominal)).tolist()))
 
 
 def _home(model: Model) -> np.ndarray:
@@ -164,15 +131,13 @@ def paper_controller(
     path: str,
     projection: bool = True,
     norm_bound: bool = False,
-    scenario: Scenario | None = None,
 ) -> Controller:
     """The paper's controller ``kind`` for ``path``, sized to the model (the first entries of K_pi
-    for a model with fewer than twelve parameters, the entries repeated for more; the gains of
-    joints 1..3 repeated for other chains), with the parameters of ``scenario`` (by default the
-    paper's tables)."""
+    for a model with fewer than twelve parameters, the entries repeated for more), starting from
+    :func:`priors`; a system without the paper's gains gets a start scaled to its inertia."""
     if kind not in CONTROLLERS:
         raise InputError(f"controller {kind!r}: expected one of {', '.join(CONTROLLERS)}")
-    sc = scenario or Scenario((), (), "tool", "table2", "table3", ("table2", "table3"), "table4")
+    sc = priors(model)
     lam, kd, kpi = _gains(model, kind, path)
     if kind == "adaptive":
         return AdaptiveController(

@@ -73,6 +73,9 @@ def run_c(
         "plant_pi": s.plant_pi,
         "friction": s.friction,
         "friction_speed": s.friction_speed,
+        # the C checks that every array is finite: a joint without a limit gets the largest double,
+        # which clips no finite torque
+        "effort": None if s.effort is None else np.minimum(s.effort, np.finfo(float).max),
         "dt": dt,
         "steps": steps,
         "hold": hold,

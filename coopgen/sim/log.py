@@ -34,6 +34,7 @@ class SimulationLog:
     signals: dict[str, Array] = field(default_factory=dict)
     tau_arms: Array | None = None  # cooperative systems: every arm's joint torques, arm after arm
     message: str = ""  # why the run stopped early, if it did
+    saturated: Array | None = None  # with saturation: where |tau| exceeded the effort limit (steps x n)
 
     def __getattr__(self, name: str) -> Any:
         # Only reached for names that are not fields: the controller's signals.
@@ -71,14 +72,15 @@ class SimulationLog:
             "max_abs_torque": np.abs(self.tau).max(axis=0).tolist(),
         }
 
-    def save(self, path: str | Path) -> Path:
-        """Write the log as a compressed ``.npz`` (arrays, the controller's signals, and the
-        metadata strings)."""
+    def save(self, path: str | Path, extra: dict[str, Array] | None = None) -> Path:
+        """Write the log as a compressed ``.npz`` (arrays, the controller's signals, the
+        metadata strings, and ``extra`` arrays, e.g. the tool's pose)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: v for k, v in vars(self).items() if isinstance(v, np.ndarray)}
         arrays.update(self.signals)
         arrays.update(e=self.e, ed=self.ed)
+        arrays.update(extra or {})
         meta = {k: np.array(getattr(self, k)) for k in ("system", "controller", "path", "dt", "message")}
         np.savez_compressed(path, **arrays, **meta)
         return path

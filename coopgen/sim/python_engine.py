@@ -12,7 +12,7 @@ from ..control import NUMPY
 from ..errors import NO_CLOSURE, EvaluationError
 from .casadi_engine import CHUNK, Found, signal_sizes
 from .log import Array, Stop
-from .setup import RunSetup, friction_torque
+from .setup import RunSetup, applied_torque, friction_torque
 
 
 def _numeric(f: Any) -> Callable[..., Array]:
@@ -57,7 +57,8 @@ def run_python(
             tau, rate = out.tau, out.rate
         else:
             tau, rate = held
-        torque = tau + friction_torque(s, NUMPY, tau, qd) + d[j]
+        applied = applied_torque(s, NUMPY, tau)
+        torque = applied + friction_torque(s, NUMPY, applied, qd) + d[j]
         qdd = m.forward_dynamics(q, qd, torque, s.plant_pi)
         return np.concatenate([qd, qdd] + ([rate] if nc else [])), tau
 

@@ -54,6 +54,7 @@ class RunSetup:
     regressor_name: str | None = "Y"  # the system function the regressor is (None: a given Function)
     error_bound: float = np.inf  # rad
     decimation: int = 1  # the log keeps every decimation-th step
+    effort: Array | None = None  # with saturation: the joints' effort limits (inf where none)
 
 
 def payload_index(model: Model) -> int:
@@ -69,6 +70,13 @@ def payload_index(model: Model) -> int:
 
 def friction_torque(s: RunSetup, ops: Any, tau: Any, qd: Any) -> Any:
     return -s.friction * ops.fabs(tau) * ops.tanh(qd / s.friction_speed)
+
+
+def applied_torque(s: RunSetup, ops: Any, tau: Any) -> Any:
+    """The commanded torque as the joints deliver it: clipped to the effort limits when saturating."""
+    if s.effort is None:
+        return tau
+    return ops.fmin(ops.fmax(tau, -s.effort), s.effort)
 
 
 def _symbolic(f: Any) -> ca.Function:
@@ -94,10 +102,12 @@ def system_regressor(model: Model, name: str) -> ca.Function:
 
 def setup_run(
     model: Model, ctrl: Controller, plant: str | ArrayLike, dist: Disturbances, regressor: Any,
-    error_bound: float = np.inf, decimation: int = 1,
+    error_bound: float = np.inf, decimation: int = 1, saturate: bool = False,
 ) -> RunSetup:  # fmt: skip
     if not isinstance(dist, Disturbances):
         raise InputError(f"disturbances: expected a coopgen.sim.Disturbances, got {show(dist)}")
+    if not isinstance(saturate, bool | np.bool_):
+        raise InputError(f"saturate: expected True or False, got {show(saturate)}")
     plant_pi = resolve_parameters(model, plant, "plant")
     payload = as_scalar(dist.payload_mass, "payload_mass")
     if payload < 0:
@@ -126,4 +136,5 @@ def setup_run(
         regressor_name=name,
         error_bound=float(error_bound),
         decimation=int(decimation),
+        effort=model.limits.effort if saturate else None,
     )

@@ -32,14 +32,19 @@ from ..arrays import as_scalar, as_vector, show
 from ..control import Controller
 from ..errors import InputError
 from ..model import Model
+from ..tasks.joint_paths import JointPath, joint_path_reference
+from ..tasks.limits import check_joint_limits
 from ..tasks.paths import QuinticTimeLaw, ToolPath
-from ..tasks.reference import JointReference, check_workspace, joint_reference
+from ..tasks.planner import plan_reference
+from ..tasks.pose import PosePath
+from ..tasks.reference import JointReference, check_workspace
 from . import c_engine
 from .casadi_engine import run_casadi
 from .log import Array, SimulationDiverged, SimulationFailed, SimulationLog, Stop
 from .python_engine import run_python
 from .setup import Disturbances, RunSetup, setup_run
 
+Path = ToolPath | PosePath | JointPath | JointReference
 ERROR_BOUND = 0.5  # rad: the paper's errors are fractions of a degree; half a radian is a failure
 ENGINES = {"c": c_engine.run_c, "casadi": run_casadi, "python": run_python}
 MAX_STEPS = 1_000_000  # the log keeps every step: a million of them is about half a gigabyte
@@ -117,26 +122,34 @@ def _first_bad(model: Model, bound: float) -> Callable[[Array, Array], tuple[int
     return find
 
 
-def _reference(model: Model, path: ToolPath | JointReference, grid: Array, law: QuinticTimeLaw | None):
+def _reference(model: Model, path: Path, grid: Array, law: QuinticTimeLaw | None):
     if isinstance(path, JointReference):
         if len(path.t) != len(grid) or not np.allclose(path.t, grid, rtol=0, atol=1e-12):
             raise InputError("path: the JointReference is not on this run's grid (see reference_times)")
         check_workspace(model, path, "reference")
-        return path, "reference"
-    if not callable(getattr(path, "evaluate", None)) or not isinstance(getattr(path, "name", None), str):
-        raise InputError(
-            f"path: expected a ToolPath (LinePath, SemicirclePath, ...) or a JointReference, got {show(path)}"
-        )
-    if law is not None and not isinstance(law, QuinticTimeLaw):
-        raise InputError(f"law: expected a QuinticTimeLaw, got {show(law)}")
-    return joint_reference(model, path, grid, law), path.name
+        ref, name = path, "reference"
+    elif isinstance(path, JointPath):
+        ref, name = joint_path_reference(model, path, grid), path.name
+    else:
+        if not isinstance(path, PosePath) and (
+            not callable(getattr(path, "evaluate", None)) or not isinstance(getattr(path, "name", None), str)
+        ):
+            raise InputError(
+                "path: expected a ToolPath (LinePath, SemicirclePath, ...), a PosePath, a JointPath or a "
+                f"JointReference, got {show(path)}"
+            )
+        if law is not None and not isinstance(law, QuinticTimeLaw):
+            raise InputError(f"law: expected a QuinticTimeLaw, got {show(law)}")
+        ref, name = plan_reference(model, path, grid, law), path.name
+    check_joint_limits(model, ref, name)
+    return ref, name
 
 
 def simulate(
     model: Model,
-    path: ToolPath | JointReference,
+    path: Path,
     controller: Controller,
-    plant: str | ArrayLike = "table2",
+    plant: str | ArrayLike | None = None,
     duration: float = 3.0,
     dt: float = 1e-4,
     law: QuinticTimeLaw | None = None,
@@ -150,19 +163,25 @@ def simulate(
     qd0: ArrayLike | None = None,
     decimation: int = 1,
     arm_torques: bool = True,
+    saturate: bool = False,
 ) -> SimulationLog:
-    """Run ``controller`` on ``model`` along ``path`` (or a :class:`JointReference` computed on
-    :func:`reference_times`) for ``duration`` seconds and return the log.
+    """Run ``controller`` on ``model`` along ``path`` for ``duration`` seconds and return the log.
+    ``path``: a tool path (position, :class:`~coopgen.tasks.PosePath` for the pose), a
+    :class:`~coopgen.tasks.JointPath`, or a :class:`JointReference` computed on
+    :func:`reference_times` (e.g. by :func:`~coopgen.tasks.plan_reference`); the reference is
+    checked against the joint limits before the run. ``saturate``: clip the applied torque to the
+    joints' effort limits (the log keeps the commanded torque and counts where the clip acted).
 
-    ``plant``: the true parameters (set name or vector). ``regressor``: the controller's Y, the
-    name of a system function with Y's signature (``"Y"``, the default, or ``"printed_Y"``) or a
-    CasADi Function (q, qd, v, a) -> n x p. ``q0``, ``qd0``: initial state (default: on the
-    reference, at rest). ``engine``: "auto" (the generated C's whole-run simulator where it can run
-    this setup, else "casadi"), "c", "casadi" or "python". ``decimation``: the log keeps every
-    decimation-th step (1: all). ``arm_torques``: fill ``log.tau_arms`` for a cooperative system
-    (False: leave it None, which saves a third of a short run's time when only the figures are
-    wanted). Raises :class:`SimulationDiverged` (with the log so far) when the state becomes
-    non-finite or some |e_i| exceeds ``error_bound`` rad."""
+    ``plant``: the true parameters (set name or vector; default the paper's table2, or the nominal
+    set of a system without it). ``regressor``: the controller's Y, the name of a system function
+    with Y's signature (``"Y"``, the default, or ``"printed_Y"``) or a CasADi Function
+    (q, qd, v, a) -> n x p. ``q0``, ``qd0``: initial state (default: on the reference, at rest).
+    ``engine``: "auto" (the generated C's whole-run simulator where it can run this setup, else
+    "casadi"), "c", "casadi" or "python". ``decimation``: the log keeps every decimation-th step
+    (1: all). ``arm_torques``: fill ``log.tau_arms`` for a cooperative system (False: leave it
+    None, which saves a third of a short run's time when only the figures are wanted). Raises
+    :class:`SimulationDiverged` (with the log so far) when the state becomes non-finite or some
+    |e_i| exceeds ``error_bound`` rad."""
     if not isinstance(engine, str) or (engine not in ENGINES and engine != "auto"):
         raise InputError(f"engine {show(engine)}: expected one of auto, {', '.join(ENGINES)}")
     if not isinstance(model, Model):
@@ -172,7 +191,9 @@ def simulate(
         raise InputError(f"progress: expected a callable of the fraction done, got {show(progress)}")
     n = model.n
     dist = Disturbances() if disturbances is None else disturbances
-    s = setup_run(model, controller, plant, dist, regressor, bound, decimation)
+    if plant is None:
+        plant = "table2" if "table2" in model.param_sets else "nominal"
+    s = setup_run(model, controller, plant, dist, regressor, bound, decimation, saturate)
     engine = _engine(engine, s)
     steps, grid = reference_times(duration, dt)
     step = float(dt)  # checked by reference_times
@@ -246,6 +267,8 @@ def _log(
         signals=named,
     )
     log.tau_arms = _distribute(model, log) if arm_torques else None
+    if s.effort is not None:
+        log.saturated = np.abs(tau) > s.effort
     if bad is not None:
         stop_t = bad.index * dt
         if bad.error is not None:

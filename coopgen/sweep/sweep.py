@@ -16,7 +16,8 @@ import numpy as np
 from ..control import resolve_parameters
 from ..errors import InputError
 from ..model import load_model
-from ..paper.scenario import default_scenario
+from ..scenario import default_scenario
+from ..scenario.build import plant_parameters
 from ..sim.progress import ProgressBar
 from .executors import cores, executor
 from .records import write_parquet
@@ -59,7 +60,10 @@ def run_sweep(
     check_spec(spec)
     model = load_model(spec.system, backend=spec.backend)
     if base_plant is None:
-        base_plant = default_scenario(model).plant
+        sc = default_scenario(model)
+        named = sc.table("plant").get("parameters")
+        scaled = sc.table("plant").get("scale", 1.0) != 1.0
+        base_plant = named if isinstance(named, str) and not scaled else plant_parameters(sc, model).tolist()
     if isinstance(base_plant, str) and base_plant not in model.param_sets:
         base_plant = _numbers(base_plant)
     base = resolve_parameters(model, base_plant, "--plant")

@@ -10997,7 +10997,7 @@ int facing_computed_torque_step(const double *q, const double *qd, const double 
 /* What a run is given. */
 struct sim_run {
     facing_regressor_fn regressor;
-    const double *ref, *dist, *plant_pi, *lambda, *kd;
+    const double *ref, *dist, *plant_pi, *effort, *lambda, *kd;
     double friction, friction_speed, dt, error_bound;
     int steps, hold, decimation;
 };
@@ -11017,7 +11017,8 @@ static void sim_trig(const double *q, double *s, double *c)
     (void)c;
 }
 
-/* q'' of the plant under tau with the friction loss and the disturbance d (NULL: none) */
+/* q'' of the plant under tau, clipped to the effort limits (run->effort NULL: none), with the
+ * friction loss and the disturbance d (NULL: none) */
 static int sim_plant(const struct sim_run *run, const double *s, const double *c, const double *q,
                      const double *qd, const double *tau, const double *d, double *qdd)
 {
@@ -11028,9 +11029,11 @@ static int sim_plant(const struct sim_run *run, const double *s, const double *c
     }
     kernel_dynamics(s, c, q, qd, run->plant_pi, H, x);
     for (i = 0; i < N; ++i) {
-        /* without friction the loss term is -0.0, which changes no torque: skip its tanh */
-        double torque = run->friction == 0.0 ? tau[i]
-                                             : tau[i] + -run->friction * fabs(tau[i]) * tanh(qd[i] / run->friction_speed);
+        /* fmax then fmin, as the Python engines clip; without friction the loss term is -0.0,
+         * which changes no torque: skip its tanh */
+        const double applied = run->effort == NULL ? tau[i] : fmin(fmax(tau[i], -run->effort[i]), run->effort[i]);
+        double torque = run->friction == 0.0 ? applied
+                                             : applied + -run->friction * fabs(applied) * tanh(qd[i] / run->friction_speed);
         if (d != NULL) {
             torque += d[i];
         }
@@ -11233,9 +11236,9 @@ int facing_simulate_adaptive(const double *q0, const double *qd0, const double *
                              const double *pi_lo, const double *pi_hi,
                              facing_regressor_fn regressor, const double *ref, const double *dist,
                              const double *plant_pi, double friction, double friction_speed,
-                             double dt, int steps, int hold, int decimation, double error_bound,
-                             double *log_q, double *log_qd, double *log_tau, double *log_V,
-                             double *log_pi_hat, double *q_stop, int *stopped_at)
+                             const double *effort, double dt, int steps, int hold, int decimation,
+                             double error_bound, double *log_q, double *log_qd, double *log_tau,
+                             double *log_V, double *log_pi_hat, double *q_stop, int *stopped_at)
 {
     struct sim_run run;
     struct sim_log log;
@@ -11244,16 +11247,16 @@ int facing_simulate_adaptive(const double *q0, const double *qd0, const double *
     struct adaptive_gains g;
     int k;
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
-        return -16;
-    }
-    if (!(hold >= 1)) {
         return -17;
     }
-    if (!(decimation >= 1)) {
+    if (!(hold >= 1)) {
         return -18;
     }
+    if (!(decimation >= 1)) {
+        return -19;
+    }
     if (!(isfinite(dt) && dt > 0.0)) {
-        return -15;
+        return -16;
     }
     if (!(friction >= 0.0 && friction <= 1.0)) {
         return -13;
@@ -11262,7 +11265,15 @@ int facing_simulate_adaptive(const double *q0, const double *qd0, const double *
         return -14;
     }
     if (!(error_bound > 0.0)) {
-        return -19;
+        return -20;
+    }
+    if (effort != NULL) {
+        int i;
+        for (i = 0; i < N; ++i) {
+            if (!(effort[i] >= 0.0)) {
+                return -15;
+            }
+        }
     }
     if (!all_finite(q0, N)) {
         return -1;
@@ -11297,6 +11308,9 @@ int facing_simulate_adaptive(const double *q0, const double *qd0, const double *
     if (!all_finite(plant_pi, P)) {
         return -12;
     }
+    if (effort != NULL && !all_finite(effort, N)) {
+        return -15;
+    }
     for (k = 0; k < P; ++k) {
         if (!(kpi[k] > 0.0)) {
             return -6;
@@ -11323,6 +11337,7 @@ run.regressor = regressor;
     run.kd = kd;
     run.friction = friction;
     run.friction_speed = friction_speed;
+    run.effort = effort;
     run.dt = dt;
     run.error_bound = error_bound;
     run.steps = steps;
@@ -11471,10 +11486,10 @@ int facing_simulate_robust(const double *q0, const double *qd0, const double *pi
                            const double *rho, const double *eps, const double *lambda,
                            const double *kd, int norm_bound, facing_regressor_fn regressor,
                            const double *ref, const double *dist, const double *plant_pi,
-                           double friction, double friction_speed, double dt, int steps, int hold,
-                           int decimation, double error_bound, double *log_q, double *log_qd,
-                           double *log_tau, double *log_V, double *log_w, double *log_u,
-                           double *q_stop, int *stopped_at)
+                           double friction, double friction_speed, const double *effort, double dt,
+                           int steps, int hold, int decimation, double error_bound, double *log_q,
+                           double *log_qd, double *log_tau, double *log_V, double *log_w,
+                           double *log_u, double *q_stop, int *stopped_at)
 {
     struct sim_run run;
     struct sim_log log;
@@ -11483,16 +11498,16 @@ int facing_simulate_robust(const double *q0, const double *qd0, const double *pi
     struct robust_gains g;
     int k;
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
-        return -16;
-    }
-    if (!(hold >= 1)) {
         return -17;
     }
-    if (!(decimation >= 1)) {
+    if (!(hold >= 1)) {
         return -18;
     }
+    if (!(decimation >= 1)) {
+        return -19;
+    }
     if (!(isfinite(dt) && dt > 0.0)) {
-        return -15;
+        return -16;
     }
     if (!(friction >= 0.0 && friction <= 1.0)) {
         return -13;
@@ -11501,7 +11516,15 @@ int facing_simulate_robust(const double *q0, const double *qd0, const double *pi
         return -14;
     }
     if (!(error_bound > 0.0)) {
-        return -19;
+        return -20;
+    }
+    if (effort != NULL) {
+        int i;
+        for (i = 0; i < N; ++i) {
+            if (!(effort[i] >= 0.0)) {
+                return -15;
+            }
+        }
     }
     if (!all_finite(q0, N)) {
         return -1;
@@ -11533,6 +11556,9 @@ int facing_simulate_robust(const double *q0, const double *qd0, const double *pi
     if (!all_finite(plant_pi, P)) {
         return -12;
     }
+    if (effort != NULL && !all_finite(effort, N)) {
+        return -15;
+    }
     for (k = 0; k < P; ++k) {
         if (!(rho[k] >= 0.0)) {
             return -4;
@@ -11557,6 +11583,7 @@ run.regressor = regressor;
     run.kd = kd;
     run.friction = friction;
     run.friction_speed = friction_speed;
+    run.effort = effort;
     run.dt = dt;
     run.error_bound = error_bound;
     run.steps = steps;
@@ -11704,10 +11731,10 @@ int facing_simulate_computed_torque(const double *q0, const double *qd0, const d
                                     const double *lambda, const double *kd,
                                     facing_regressor_fn regressor, const double *ref,
                                     const double *dist, const double *plant_pi, double friction,
-                                    double friction_speed, double dt, int steps, int hold,
-                                    int decimation, double error_bound, double *log_q,
-                                    double *log_qd, double *log_tau, double *log_V, double *q_stop,
-                                    int *stopped_at)
+                                    double friction_speed, const double *effort, double dt,
+                                    int steps, int hold, int decimation, double error_bound,
+                                    double *log_q, double *log_qd, double *log_tau, double *log_V,
+                                    double *q_stop, int *stopped_at)
 {
     struct sim_run run;
     struct sim_log log;
@@ -11715,16 +11742,16 @@ int facing_simulate_computed_torque(const double *q0, const double *qd0, const d
     int err;
     struct computed_torque_gains g;
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
-        return -13;
-    }
-    if (!(hold >= 1)) {
         return -14;
     }
-    if (!(decimation >= 1)) {
+    if (!(hold >= 1)) {
         return -15;
     }
+    if (!(decimation >= 1)) {
+        return -16;
+    }
     if (!(isfinite(dt) && dt > 0.0)) {
-        return -12;
+        return -13;
     }
     if (!(friction >= 0.0 && friction <= 1.0)) {
         return -10;
@@ -11733,7 +11760,15 @@ int facing_simulate_computed_torque(const double *q0, const double *qd0, const d
         return -11;
     }
     if (!(error_bound > 0.0)) {
-        return -16;
+        return -17;
+    }
+    if (effort != NULL) {
+        int i;
+        for (i = 0; i < N; ++i) {
+            if (!(effort[i] >= 0.0)) {
+                return -12;
+            }
+        }
     }
     if (!all_finite(q0, N)) {
         return -1;
@@ -11759,6 +11794,9 @@ int facing_simulate_computed_torque(const double *q0, const double *qd0, const d
     if (!all_finite(plant_pi, P)) {
         return -9;
     }
+    if (effort != NULL && !all_finite(effort, N)) {
+        return -12;
+    }
     g.pi0 = pi0;
     g.lambda = lambda;
     g.kd = kd;
@@ -11770,6 +11808,7 @@ run.regressor = regressor;
     run.kd = kd;
     run.friction = friction;
     run.friction_speed = friction_speed;
+    run.effort = effort;
     run.dt = dt;
     run.error_bound = error_bound;
     run.steps = steps;

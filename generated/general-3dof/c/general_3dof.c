@@ -1842,7 +1842,7 @@ int general_3dof_computed_torque_step(const double *q, const double *qd, const d
 /* What a run is given. */
 struct sim_run {
     general_3dof_regressor_fn regressor;
-    const double *ref, *dist, *plant_pi, *lambda, *kd;
+    const double *ref, *dist, *plant_pi, *effort, *lambda, *kd;
     double friction, friction_speed, dt, error_bound;
     int steps, hold, decimation;
 };
@@ -1863,7 +1863,8 @@ static void sim_trig(const double *q, double *s, double *c)
     s[2] = sin(q[2]);
 }
 
-/* q'' of the plant under tau with the friction loss and the disturbance d (NULL: none) */
+/* q'' of the plant under tau, clipped to the effort limits (run->effort NULL: none), with the
+ * friction loss and the disturbance d (NULL: none) */
 static int sim_plant(const struct sim_run *run, const double *s, const double *c, const double *q,
                      const double *qd, const double *tau, const double *d, double *qdd)
 {
@@ -1874,9 +1875,11 @@ static int sim_plant(const struct sim_run *run, const double *s, const double *c
     }
     kernel_dynamics(s, c, q, qd, run->plant_pi, H, x);
     for (i = 0; i < N; ++i) {
-        /* without friction the loss term is -0.0, which changes no torque: skip its tanh */
-        double torque = run->friction == 0.0 ? tau[i]
-                                             : tau[i] + -run->friction * fabs(tau[i]) * tanh(qd[i] / run->friction_speed);
+        /* fmax then fmin, as the Python engines clip; without friction the loss term is -0.0,
+         * which changes no torque: skip its tanh */
+        const double applied = run->effort == NULL ? tau[i] : fmin(fmax(tau[i], -run->effort[i]), run->effort[i]);
+        double torque = run->friction == 0.0 ? applied
+                                             : applied + -run->friction * fabs(applied) * tanh(qd[i] / run->friction_speed);
         if (d != NULL) {
             torque += d[i];
         }
@@ -2073,9 +2076,9 @@ int general_3dof_simulate_adaptive(const double *q0, const double *qd0, const do
                                    const double *pi_lo, const double *pi_hi,
                                    general_3dof_regressor_fn regressor, const double *ref,
                                    const double *dist, const double *plant_pi, double friction,
-                                   double friction_speed, double dt, int steps, int hold,
-                                   int decimation, double error_bound, double *log_q,
-                                   double *log_qd, double *log_tau, double *log_V,
+                                   double friction_speed, const double *effort, double dt,
+                                   int steps, int hold, int decimation, double error_bound,
+                                   double *log_q, double *log_qd, double *log_tau, double *log_V,
                                    double *log_pi_hat, double *q_stop, int *stopped_at)
 {
     struct sim_run run;
@@ -2085,16 +2088,16 @@ int general_3dof_simulate_adaptive(const double *q0, const double *qd0, const do
     struct adaptive_gains g;
     int k;
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
-        return -16;
-    }
-    if (!(hold >= 1)) {
         return -17;
     }
-    if (!(decimation >= 1)) {
+    if (!(hold >= 1)) {
         return -18;
     }
+    if (!(decimation >= 1)) {
+        return -19;
+    }
     if (!(isfinite(dt) && dt > 0.0)) {
-        return -15;
+        return -16;
     }
     if (!(friction >= 0.0 && friction <= 1.0)) {
         return -13;
@@ -2103,7 +2106,15 @@ int general_3dof_simulate_adaptive(const double *q0, const double *qd0, const do
         return -14;
     }
     if (!(error_bound > 0.0)) {
-        return -19;
+        return -20;
+    }
+    if (effort != NULL) {
+        int i;
+        for (i = 0; i < N; ++i) {
+            if (!(effort[i] >= 0.0)) {
+                return -15;
+            }
+        }
     }
     if (!all_finite(q0, N)) {
         return -1;
@@ -2138,6 +2149,9 @@ int general_3dof_simulate_adaptive(const double *q0, const double *qd0, const do
     if (!all_finite(plant_pi, P)) {
         return -12;
     }
+    if (effort != NULL && !all_finite(effort, N)) {
+        return -15;
+    }
     for (k = 0; k < P; ++k) {
         if (!(kpi[k] > 0.0)) {
             return -6;
@@ -2164,6 +2178,7 @@ run.regressor = regressor;
     run.kd = kd;
     run.friction = friction;
     run.friction_speed = friction_speed;
+    run.effort = effort;
     run.dt = dt;
     run.error_bound = error_bound;
     run.steps = steps;
@@ -2307,10 +2322,10 @@ int general_3dof_simulate_robust(const double *q0, const double *qd0, const doub
                                  const double *kd, int norm_bound,
                                  general_3dof_regressor_fn regressor, const double *ref,
                                  const double *dist, const double *plant_pi, double friction,
-                                 double friction_speed, double dt, int steps, int hold,
-                                 int decimation, double error_bound, double *log_q, double *log_qd,
-                                 double *log_tau, double *log_V, double *log_w, double *log_u,
-                                 double *q_stop, int *stopped_at)
+                                 double friction_speed, const double *effort, double dt, int steps,
+                                 int hold, int decimation, double error_bound, double *log_q,
+                                 double *log_qd, double *log_tau, double *log_V, double *log_w,
+                                 double *log_u, double *q_stop, int *stopped_at)
 {
     struct sim_run run;
     struct sim_log log;
@@ -2319,16 +2334,16 @@ int general_3dof_simulate_robust(const double *q0, const double *qd0, const doub
     struct robust_gains g;
     int k;
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
-        return -16;
-    }
-    if (!(hold >= 1)) {
         return -17;
     }
-    if (!(decimation >= 1)) {
+    if (!(hold >= 1)) {
         return -18;
     }
+    if (!(decimation >= 1)) {
+        return -19;
+    }
     if (!(isfinite(dt) && dt > 0.0)) {
-        return -15;
+        return -16;
     }
     if (!(friction >= 0.0 && friction <= 1.0)) {
         return -13;
@@ -2337,7 +2352,15 @@ int general_3dof_simulate_robust(const double *q0, const double *qd0, const doub
         return -14;
     }
     if (!(error_bound > 0.0)) {
-        return -19;
+        return -20;
+    }
+    if (effort != NULL) {
+        int i;
+        for (i = 0; i < N; ++i) {
+            if (!(effort[i] >= 0.0)) {
+                return -15;
+            }
+        }
     }
     if (!all_finite(q0, N)) {
         return -1;
@@ -2369,6 +2392,9 @@ int general_3dof_simulate_robust(const double *q0, const double *qd0, const doub
     if (!all_finite(plant_pi, P)) {
         return -12;
     }
+    if (effort != NULL && !all_finite(effort, N)) {
+        return -15;
+    }
     for (k = 0; k < P; ++k) {
         if (!(rho[k] >= 0.0)) {
             return -4;
@@ -2393,6 +2419,7 @@ run.regressor = regressor;
     run.kd = kd;
     run.friction = friction;
     run.friction_speed = friction_speed;
+    run.effort = effort;
     run.dt = dt;
     run.error_bound = error_bound;
     run.steps = steps;
@@ -2534,10 +2561,11 @@ int general_3dof_simulate_computed_torque(const double *q0, const double *qd0, c
                                           const double *lambda, const double *kd,
                                           general_3dof_regressor_fn regressor, const double *ref,
                                           const double *dist, const double *plant_pi,
-                                          double friction, double friction_speed, double dt,
-                                          int steps, int hold, int decimation, double error_bound,
-                                          double *log_q, double *log_qd, double *log_tau,
-                                          double *log_V, double *q_stop, int *stopped_at)
+                                          double friction, double friction_speed,
+                                          const double *effort, double dt, int steps, int hold,
+                                          int decimation, double error_bound, double *log_q,
+                                          double *log_qd, double *log_tau, double *log_V,
+                                          double *q_stop, int *stopped_at)
 {
     struct sim_run run;
     struct sim_log log;
@@ -2545,16 +2573,16 @@ int general_3dof_simulate_computed_torque(const double *q0, const double *qd0, c
     int err;
     struct computed_torque_gains g;
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
-        return -13;
-    }
-    if (!(hold >= 1)) {
         return -14;
     }
-    if (!(decimation >= 1)) {
+    if (!(hold >= 1)) {
         return -15;
     }
+    if (!(decimation >= 1)) {
+        return -16;
+    }
     if (!(isfinite(dt) && dt > 0.0)) {
-        return -12;
+        return -13;
     }
     if (!(friction >= 0.0 && friction <= 1.0)) {
         return -10;
@@ -2563,7 +2591,15 @@ int general_3dof_simulate_computed_torque(const double *q0, const double *qd0, c
         return -11;
     }
     if (!(error_bound > 0.0)) {
-        return -16;
+        return -17;
+    }
+    if (effort != NULL) {
+        int i;
+        for (i = 0; i < N; ++i) {
+            if (!(effort[i] >= 0.0)) {
+                return -12;
+            }
+        }
     }
     if (!all_finite(q0, N)) {
         return -1;
@@ -2589,6 +2625,9 @@ int general_3dof_simulate_computed_torque(const double *q0, const double *qd0, c
     if (!all_finite(plant_pi, P)) {
         return -9;
     }
+    if (effort != NULL && !all_finite(effort, N)) {
+        return -12;
+    }
     g.pi0 = pi0;
     g.lambda = lambda;
     g.kd = kd;
@@ -2600,6 +2639,7 @@ run.regressor = regressor;
     run.kd = kd;
     run.friction = friction;
     run.friction_speed = friction_speed;
+    run.effort = effort;
     run.dt = dt;
     run.error_bound = error_bound;
     run.steps = steps;

@@ -291,29 +291,32 @@ int paper_arm_computed_torque_step(const double *q, const double *qd, const doub
  *        joint friction: the fraction of |tau_i| lost against the motion, 0..1 [1]
  *   14 friction_speed in  double
  *        v_s of the friction's tanh(q'_i / v_s), > 0 [rad/s]
- *   15 dt             in  double
+ *   15 effort         in  [N]
+ *        the joints' effort limits, >= 0: the joints apply the controller's torque clipped to
+ *        +-effort (before the friction), or NULL: no clip [N m or N]
+ *   16 dt             in  double
  *        the RK4 step, > 0 [s]
- *   16 steps          in  int
+ *   17 steps          in  int
  *        number of RK4 steps, >= 1
- *   17 hold           in  int
+ *   18 hold           in  int
  *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
- *   18 decimation     in  int
+ *   19 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
- *   19 error_bound    in  double
+ *   20 error_bound    in  double
  *        the run stops when some |e_i| exceeds this, > 0 (INFINITY: never) [rad]
- *   20 log_q          out [(steps / decimation + 1) * N]
+ *   21 log_q          out [(steps / decimation + 1) * N]
  *        joint positions at the logged steps [rad or m]
- *   21 log_qd         out [(steps / decimation + 1) * N]
+ *   22 log_qd         out [(steps / decimation + 1) * N]
  *        joint rates at the logged steps [rad/s or m/s]
- *   22 log_tau        out [(steps / decimation + 1) * N]
+ *   23 log_tau        out [(steps / decimation + 1) * N]
  *        the controller's torque applied from each logged step [N m or N]
- *   23 log_V          out [(steps / decimation + 1)]
+ *   24 log_V          out [(steps / decimation + 1)]
  *        the controller's Lyapunov function at the logged steps [J]
- *   24 log_pi_hat     out [(steps / decimation + 1) * P]
+ *   25 log_pi_hat     out [(steps / decimation + 1) * P]
  *        estimate at the logged steps [units of pi]
- *   25 q_stop         out [N]
+ *   26 q_stop         out [N]
  *        joint positions of the first state that broke the error bound [rad or m]
- *   26 stopped_at     out int *
+ *   27 stopped_at     out int *
  *        steps when the run completed, else the step of the first state it could not continue
  *        from (the log holds the steps before it)
  *   A row of the log is one logged step k = 0, decimation, 2 decimation, ... <= steps: the state
@@ -332,10 +335,10 @@ int paper_arm_simulate_adaptive(const double *q0, const double *qd0, const doubl
                                 const double *pi_lo, const double *pi_hi,
                                 paper_arm_regressor_fn regressor, const double *ref,
                                 const double *dist, const double *plant_pi, double friction,
-                                double friction_speed, double dt, int steps, int hold,
-                                int decimation, double error_bound, double *log_q, double *log_qd,
-                                double *log_tau, double *log_V, double *log_pi_hat, double *q_stop,
-                                int *stopped_at);
+                                double friction_speed, const double *effort, double dt, int steps,
+                                int hold, int decimation, double error_bound, double *log_q,
+                                double *log_qd, double *log_tau, double *log_V, double *log_pi_hat,
+                                double *q_stop, int *stopped_at);
 
 /*
  * paper_arm_simulate_robust: A whole run of the robust (Eqs. 23-30) law: RK4 of the plant
@@ -371,31 +374,34 @@ int paper_arm_simulate_adaptive(const double *q0, const double *qd0, const doubl
  *        joint friction: the fraction of |tau_i| lost against the motion, 0..1 [1]
  *   14 friction_speed in  double
  *        v_s of the friction's tanh(q'_i / v_s), > 0 [rad/s]
- *   15 dt             in  double
+ *   15 effort         in  [N]
+ *        the joints' effort limits, >= 0: the joints apply the controller's torque clipped to
+ *        +-effort (before the friction), or NULL: no clip [N m or N]
+ *   16 dt             in  double
  *        the RK4 step, > 0 [s]
- *   16 steps          in  int
+ *   17 steps          in  int
  *        number of RK4 steps, >= 1
- *   17 hold           in  int
+ *   18 hold           in  int
  *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
- *   18 decimation     in  int
+ *   19 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
- *   19 error_bound    in  double
+ *   20 error_bound    in  double
  *        the run stops when some |e_i| exceeds this, > 0 (INFINITY: never) [rad]
- *   20 log_q          out [(steps / decimation + 1) * N]
+ *   21 log_q          out [(steps / decimation + 1) * N]
  *        joint positions at the logged steps [rad or m]
- *   21 log_qd         out [(steps / decimation + 1) * N]
+ *   22 log_qd         out [(steps / decimation + 1) * N]
  *        joint rates at the logged steps [rad/s or m/s]
- *   22 log_tau        out [(steps / decimation + 1) * N]
+ *   23 log_tau        out [(steps / decimation + 1) * N]
  *        the controller's torque applied from each logged step [N m or N]
- *   23 log_V          out [(steps / decimation + 1)]
+ *   24 log_V          out [(steps / decimation + 1)]
  *        the controller's Lyapunov function at the logged steps [J]
- *   24 log_w          out [(steps / decimation + 1) * P]
+ *   25 log_w          out [(steps / decimation + 1) * P]
  *        w = Y^T sigma at the logged steps
- *   25 log_u          out [(steps / decimation + 1) * P]
+ *   26 log_u          out [(steps / decimation + 1) * P]
  *        robust correction u at the logged steps [units of pi]
- *   26 q_stop         out [N]
+ *   27 q_stop         out [N]
  *        joint positions of the first state that broke the error bound [rad or m]
- *   27 stopped_at     out int *
+ *   28 stopped_at     out int *
  *        steps when the run completed, else the step of the first state it could not continue
  *        from (the log holds the steps before it)
  *   A row of the log is one logged step k = 0, decimation, 2 decimation, ... <= steps: the state
@@ -413,10 +419,10 @@ int paper_arm_simulate_robust(const double *q0, const double *qd0, const double 
                               const double *rho, const double *eps, const double *lambda,
                               const double *kd, int norm_bound, paper_arm_regressor_fn regressor,
                               const double *ref, const double *dist, const double *plant_pi,
-                              double friction, double friction_speed, double dt, int steps,
-                              int hold, int decimation, double error_bound, double *log_q,
-                              double *log_qd, double *log_tau, double *log_V, double *log_w,
-                              double *log_u, double *q_stop, int *stopped_at);
+                              double friction, double friction_speed, const double *effort,
+                              double dt, int steps, int hold, int decimation, double error_bound,
+                              double *log_q, double *log_qd, double *log_tau, double *log_V,
+                              double *log_w, double *log_u, double *q_stop, int *stopped_at);
 
 /*
  * paper_arm_simulate_computed_torque: A whole run of the computed torque, fixed parameters
@@ -448,27 +454,30 @@ int paper_arm_simulate_robust(const double *q0, const double *qd0, const double 
  *        joint friction: the fraction of |tau_i| lost against the motion, 0..1 [1]
  *   11 friction_speed in  double
  *        v_s of the friction's tanh(q'_i / v_s), > 0 [rad/s]
- *   12 dt             in  double
+ *   12 effort         in  [N]
+ *        the joints' effort limits, >= 0: the joints apply the controller's torque clipped to
+ *        +-effort (before the friction), or NULL: no clip [N m or N]
+ *   13 dt             in  double
  *        the RK4 step, > 0 [s]
- *   13 steps          in  int
+ *   14 steps          in  int
  *        number of RK4 steps, >= 1
- *   14 hold           in  int
+ *   15 hold           in  int
  *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
- *   15 decimation     in  int
+ *   16 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
- *   16 error_bound    in  double
+ *   17 error_bound    in  double
  *        the run stops when some |e_i| exceeds this, > 0 (INFINITY: never) [rad]
- *   17 log_q          out [(steps / decimation + 1) * N]
+ *   18 log_q          out [(steps / decimation + 1) * N]
  *        joint positions at the logged steps [rad or m]
- *   18 log_qd         out [(steps / decimation + 1) * N]
+ *   19 log_qd         out [(steps / decimation + 1) * N]
  *        joint rates at the logged steps [rad/s or m/s]
- *   19 log_tau        out [(steps / decimation + 1) * N]
+ *   20 log_tau        out [(steps / decimation + 1) * N]
  *        the controller's torque applied from each logged step [N m or N]
- *   20 log_V          out [(steps / decimation + 1)]
+ *   21 log_V          out [(steps / decimation + 1)]
  *        the controller's Lyapunov function at the logged steps [J]
- *   21 q_stop         out [N]
+ *   22 q_stop         out [N]
  *        joint positions of the first state that broke the error bound [rad or m]
- *   22 stopped_at     out int *
+ *   23 stopped_at     out int *
  *        steps when the run completed, else the step of the first state it could not continue
  *        from (the log holds the steps before it)
  *   A row of the log is one logged step k = 0, decimation, 2 decimation, ... <= steps: the state
@@ -486,10 +495,10 @@ int paper_arm_simulate_computed_torque(const double *q0, const double *qd0, cons
                                        const double *lambda, const double *kd,
                                        paper_arm_regressor_fn regressor, const double *ref,
                                        const double *dist, const double *plant_pi, double friction,
-                                       double friction_speed, double dt, int steps, int hold,
-                                       int decimation, double error_bound, double *log_q,
-                                       double *log_qd, double *log_tau, double *log_V,
-                                       double *q_stop, int *stopped_at);
+                                       double friction_speed, const double *effort, double dt,
+                                       int steps, int hold, int decimation, double error_bound,
+                                       double *log_q, double *log_qd, double *log_tau,
+                                       double *log_V, double *q_stop, int *stopped_at);
 
 #ifdef __cplusplus
 }

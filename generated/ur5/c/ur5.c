@@ -2996,7 +2996,7 @@ int ur5_computed_torque_step(const double *q, const double *qd, const double *q_
 /* What a run is given. */
 struct sim_run {
     ur5_regressor_fn regressor;
-    const double *ref, *dist, *plant_pi, *lambda, *kd;
+    const double *ref, *dist, *plant_pi, *effort, *lambda, *kd;
     double friction, friction_speed, dt, error_bound;
     int steps, hold, decimation;
 };
@@ -3023,7 +3023,8 @@ static void sim_trig(const double *q, double *s, double *c)
     s[5] = sin(q[5]);
 }
 
-/* q'' of the plant under tau with the friction loss and the disturbance d (NULL: none) */
+/* q'' of the plant under tau, clipped to the effort limits (run->effort NULL: none), with the
+ * friction loss and the disturbance d (NULL: none) */
 static int sim_plant(const struct sim_run *run, const double *s, const double *c, const double *q,
                      const double *qd, const double *tau, const double *d, double *qdd)
 {
@@ -3034,9 +3035,11 @@ static int sim_plant(const struct sim_run *run, const double *s, const double *c
     }
     kernel_dynamics(s, c, q, qd, run->plant_pi, H, x);
     for (i = 0; i < N; ++i) {
-        /* without friction the loss term is -0.0, which changes no torque: skip its tanh */
-        double torque = run->friction == 0.0 ? tau[i]
-                                             : tau[i] + -run->friction * fabs(tau[i]) * tanh(qd[i] / run->friction_speed);
+        /* fmax then fmin, as the Python engines clip; without friction the loss term is -0.0,
+         * which changes no torque: skip its tanh */
+        const double applied = run->effort == NULL ? tau[i] : fmin(fmax(tau[i], -run->effort[i]), run->effort[i]);
+        double torque = run->friction == 0.0 ? applied
+                                             : applied + -run->friction * fabs(applied) * tanh(qd[i] / run->friction_speed);
         if (d != NULL) {
             torque += d[i];
         }
@@ -3232,10 +3235,10 @@ int ur5_simulate_adaptive(const double *q0, const double *qd0, const double *pi_
                           const double *lambda, const double *kd, const double *kpi,
                           const double *pi_lo, const double *pi_hi, ur5_regressor_fn regressor,
                           const double *ref, const double *dist, const double *plant_pi,
-                          double friction, double friction_speed, double dt, int steps, int hold,
-                          int decimation, double error_bound, double *log_q, double *log_qd,
-                          double *log_tau, double *log_V, double *log_pi_hat, double *q_stop,
-                          int *stopped_at)
+                          double friction, double friction_speed, const double *effort, double dt,
+                          int steps, int hold, int decimation, double error_bound, double *log_q,
+                          double *log_qd, double *log_tau, double *log_V, double *log_pi_hat,
+                          double *q_stop, int *stopped_at)
 {
     struct sim_run run;
     struct sim_log log;
@@ -3244,16 +3247,16 @@ int ur5_simulate_adaptive(const double *q0, const double *qd0, const double *pi_
     struct adaptive_gains g;
     int k;
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
-        return -16;
-    }
-    if (!(hold >= 1)) {
         return -17;
     }
-    if (!(decimation >= 1)) {
+    if (!(hold >= 1)) {
         return -18;
     }
+    if (!(decimation >= 1)) {
+        return -19;
+    }
     if (!(isfinite(dt) && dt > 0.0)) {
-        return -15;
+        return -16;
     }
     if (!(friction >= 0.0 && friction <= 1.0)) {
         return -13;
@@ -3262,7 +3265,15 @@ int ur5_simulate_adaptive(const double *q0, const double *qd0, const double *pi_
         return -14;
     }
     if (!(error_bound > 0.0)) {
-        return -19;
+        return -20;
+    }
+    if (effort != NULL) {
+        int i;
+        for (i = 0; i < N; ++i) {
+            if (!(effort[i] >= 0.0)) {
+                return -15;
+            }
+        }
     }
     if (!all_finite(q0, N)) {
         return -1;
@@ -3297,6 +3308,9 @@ int ur5_simulate_adaptive(const double *q0, const double *qd0, const double *pi_
     if (!all_finite(plant_pi, P)) {
         return -12;
     }
+    if (effort != NULL && !all_finite(effort, N)) {
+        return -15;
+    }
     for (k = 0; k < P; ++k) {
         if (!(kpi[k] > 0.0)) {
             return -6;
@@ -3323,6 +3337,7 @@ run.regressor = regressor;
     run.kd = kd;
     run.friction = friction;
     run.friction_speed = friction_speed;
+    run.effort = effort;
     run.dt = dt;
     run.error_bound = error_bound;
     run.steps = steps;
@@ -3464,10 +3479,11 @@ err = sim_check(run, x, 2 * N + 0, r + 6 * N);
 int ur5_simulate_robust(const double *q0, const double *qd0, const double *pi0, const double *rho,
                         const double *eps, const double *lambda, const double *kd, int norm_bound,
                         ur5_regressor_fn regressor, const double *ref, const double *dist,
-                        const double *plant_pi, double friction, double friction_speed, double dt,
-                        int steps, int hold, int decimation, double error_bound, double *log_q,
-                        double *log_qd, double *log_tau, double *log_V, double *log_w,
-                        double *log_u, double *q_stop, int *stopped_at)
+                        const double *plant_pi, double friction, double friction_speed,
+                        const double *effort, double dt, int steps, int hold, int decimation,
+                        double error_bound, double *log_q, double *log_qd, double *log_tau,
+                        double *log_V, double *log_w, double *log_u, double *q_stop,
+                        int *stopped_at)
 {
     struct sim_run run;
     struct sim_log log;
@@ -3476,16 +3492,16 @@ int ur5_simulate_robust(const double *q0, const double *qd0, const double *pi0, 
     struct robust_gains g;
     int k;
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
-        return -16;
-    }
-    if (!(hold >= 1)) {
         return -17;
     }
-    if (!(decimation >= 1)) {
+    if (!(hold >= 1)) {
         return -18;
     }
+    if (!(decimation >= 1)) {
+        return -19;
+    }
     if (!(isfinite(dt) && dt > 0.0)) {
-        return -15;
+        return -16;
     }
     if (!(friction >= 0.0 && friction <= 1.0)) {
         return -13;
@@ -3494,7 +3510,15 @@ int ur5_simulate_robust(const double *q0, const double *qd0, const double *pi0, 
         return -14;
     }
     if (!(error_bound > 0.0)) {
-        return -19;
+        return -20;
+    }
+    if (effort != NULL) {
+        int i;
+        for (i = 0; i < N; ++i) {
+            if (!(effort[i] >= 0.0)) {
+                return -15;
+            }
+        }
     }
     if (!all_finite(q0, N)) {
         return -1;
@@ -3526,6 +3550,9 @@ int ur5_simulate_robust(const double *q0, const double *qd0, const double *pi0, 
     if (!all_finite(plant_pi, P)) {
         return -12;
     }
+    if (effort != NULL && !all_finite(effort, N)) {
+        return -15;
+    }
     for (k = 0; k < P; ++k) {
         if (!(rho[k] >= 0.0)) {
             return -4;
@@ -3550,6 +3577,7 @@ run.regressor = regressor;
     run.kd = kd;
     run.friction = friction;
     run.friction_speed = friction_speed;
+    run.effort = effort;
     run.dt = dt;
     run.error_bound = error_bound;
     run.steps = steps;
@@ -3690,10 +3718,10 @@ err = sim_check(run, x, 2 * N + 0, r + 6 * N);
 int ur5_simulate_computed_torque(const double *q0, const double *qd0, const double *pi0,
                                  const double *lambda, const double *kd, ur5_regressor_fn regressor,
                                  const double *ref, const double *dist, const double *plant_pi,
-                                 double friction, double friction_speed, double dt, int steps,
-                                 int hold, int decimation, double error_bound, double *log_q,
-                                 double *log_qd, double *log_tau, double *log_V, double *q_stop,
-                                 int *stopped_at)
+                                 double friction, double friction_speed, const double *effort,
+                                 double dt, int steps, int hold, int decimation, double error_bound,
+                                 double *log_q, double *log_qd, double *log_tau, double *log_V,
+                                 double *q_stop, int *stopped_at)
 {
     struct sim_run run;
     struct sim_log log;
@@ -3701,16 +3729,16 @@ int ur5_simulate_computed_torque(const double *q0, const double *qd0, const doub
     int err;
     struct computed_torque_gains g;
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
-        return -13;
-    }
-    if (!(hold >= 1)) {
         return -14;
     }
-    if (!(decimation >= 1)) {
+    if (!(hold >= 1)) {
         return -15;
     }
+    if (!(decimation >= 1)) {
+        return -16;
+    }
     if (!(isfinite(dt) && dt > 0.0)) {
-        return -12;
+        return -13;
     }
     if (!(friction >= 0.0 && friction <= 1.0)) {
         return -10;
@@ -3719,7 +3747,15 @@ int ur5_simulate_computed_torque(const double *q0, const double *qd0, const doub
         return -11;
     }
     if (!(error_bound > 0.0)) {
-        return -16;
+        return -17;
+    }
+    if (effort != NULL) {
+        int i;
+        for (i = 0; i < N; ++i) {
+            if (!(effort[i] >= 0.0)) {
+                return -12;
+            }
+        }
     }
     if (!all_finite(q0, N)) {
         return -1;
@@ -3745,6 +3781,9 @@ int ur5_simulate_computed_torque(const double *q0, const double *qd0, const doub
     if (!all_finite(plant_pi, P)) {
         return -9;
     }
+    if (effort != NULL && !all_finite(effort, N)) {
+        return -12;
+    }
     g.pi0 = pi0;
     g.lambda = lambda;
     g.kd = kd;
@@ -3756,6 +3795,7 @@ run.regressor = regressor;
     run.kd = kd;
     run.friction = friction;
     run.friction_speed = friction_speed;
+    run.effort = effort;
     run.dt = dt;
     run.error_bound = error_bound;
     run.steps = steps;
