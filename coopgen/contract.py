@@ -2,10 +2,12 @@
 
 Each :class:`FunctionSpec` names a function, its inputs and outputs (each an :class:`Arg` with a
 shape in terms of ``n``, the joints of the system's coordinates, ``p``, its parameters, and ``m``,
-the joints of all arms of a cooperative system), which systems have it and whether the standalone C
-has it. The CasADi emitter, the C emitter and its templates, both runtime backends, ``Model`` and
-the documentation read these tables; no other signature table exists. A controller's C step is
-declared by the controller class itself (``coopgen.control``), from the same :data:`ARGS`.
+the joints of all arms of a cooperative system; a cell (``kind = "cell"``, coordinates the object's
+pose) adds ``nx``, the entries of its configuration, and ``nw``, those of its grasp wrenches), which
+systems have it and whether the standalone C has it. The CasADi emitter, the C emitter and its
+templates, both runtime backends, ``Model`` and the documentation read these tables; no other
+signature table exists. A controller's C step is declared by the controller class itself
+(``coopgen.control``), from the same :data:`ARGS`.
 
 Shapes are those the runtime returns: a vector has shape ``(k,)``, a matrix ``(rows, cols)``; the C
 arrays hold the same entries, matrices row-major.
@@ -15,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-Dim = int | str  # a number, or "n", "p", "m"
+Dim = int | str  # a number, or "n", "p", "m", "nx", "nw"
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,45 @@ ARGS: dict[str, Arg] = _args(
     Arg("qdd_des", ("n",), "rad/s^2", "desired joint accelerations"),
     Arg("lambda", ("n",), "1/s", "diagonal of Lambda"),
     Arg("kd", ("n",), "N m s/rad", "diagonal of K_D"),
+    # a cell: coordinates the object's pose and the posture joints, velocity the object's twist
+    Arg(
+        "x", ("nx",), "m; 1; rad", "object position, quaternion (x, y, z, w) world <- object, posture joints"
+    ),
+    Arg(
+        "xi", ("n",), "m/s; rad/s", "object twist [v; w] (world axes, v of its frame's origin), posture rates"
+    ),
+    Arg("xidot", ("n",), "m/s^2; rad/s^2", "xi': the object's [v'; w'], the posture joints' accelerations"),
+    Arg(
+        "F",
+        ("n",),
+        "N; N m",
+        "generalized force: wrench on the object (moment about its origin), posture torques",
+    ),
+    Arg("Lambda", ("n", "n"), "kg; kg m; kg m^2", "object-space inertia Lambda(x)"),
+    Arg("mu", ("n", "n"), "kg/s; kg m/s; kg m^2/s", "object-space Coriolis matrix: Lambda' - 2 mu is skew"),
+    Arg("g", ("n",), "N; N m", "object-space gravity force"),
+    Arg(
+        "closure",
+        ("nw",),
+        "m; rad",
+        "each grasp's error: its frame minus the arm's tool frame (position, angle)",
+    ),
+    Arg("qd_arms", ("m",), "rad/s", "every arm's joint rates, arm after arm"),
+    Arg("qdd_arms", ("m",), "rad/s^2", "every arm's joint accelerations"),
+    Arg("arm_torques", ("m",), "N m", "every arm's joint torques, arm after arm"),
+    Arg(
+        "wrenches",
+        ("nw",),
+        "N; N m",
+        "each grasp's wrench on the object (moment about the grasp point), world",
+    ),
+    Arg(
+        "internal",
+        (6,),
+        "N; N m",
+        "internal wrench: arm 1's on the object about its origin against arm 2's, object axes",
+    ),
+    Arg("x_rate", ("nx",), "m/s; 1/s; rad/s", "x' of the configuration"),
 )
 
 
@@ -89,6 +130,39 @@ class FunctionSpec:
 
     def args(self, table: dict[str, Arg] = ARGS) -> list[Arg]:
         return [table[a] for a in self.inputs + self.outputs]
+
+
+def _cell(name: str, inputs: tuple[str, ...], outputs: tuple[str, ...], summary: str) -> FunctionSpec:
+    return FunctionSpec(name, name, inputs, outputs, summary, kinds=("cell",))
+
+
+# A cell's functions: the object-space model (Lambda, mu, g, Y_o in the coordinates x of the
+# object's pose and postures) and the per-arm maps; each computes the arms' joints from x itself.
+CELL_FUNCTIONS = (
+    _cell("cell_arm_configurations", ("x",), ("q_arms",), "Every arm's joints at x (inverse kinematics)."),
+    _cell("cell_closure", ("x",), ("closure",), "How far each arm's tool frame is from its grasp at x."),
+    _cell("cell_inertia", ("x", "pi"), ("Lambda",), "Lambda(x) = M_o + sum W_i^T H_i W_i."),
+    _cell("cell_coriolis", ("x", "xi", "pi"), ("mu",), "mu(x, xi): Lambda' - 2 mu is skew."),
+    _cell("cell_gravity", ("x", "pi"), ("g",), "g(x), the object-space gravity force."),
+    _cell("cell_regressor", ("x", "xi", "v", "a"), ("Y",), "Y_o(x, xi, v, a) pi = Lambda a + mu v + g."),
+    _cell("cell_inverse_dynamics", ("x", "xi", "xidot", "pi"), ("F",), "F = Lambda xi' + mu xi + g."),
+    _cell("cell_forward_dynamics", ("x", "xi", "F", "pi"), ("xidot",), "xi' = Lambda^-1 (F - mu xi - g)."),
+    _cell("cell_arm_maps", ("x",), ("W",), "W(x) with q_arms' = W xi (F = W^T arm_torques)."),
+    _cell(
+        "cell_arm_motion",
+        ("x", "xi", "xidot"),
+        ("qd_arms", "qdd_arms"),
+        "Every arm's joint rates and accelerations.",
+    ),
+    _cell(
+        "cell_distribute",
+        ("x", "xi", "F", "internal", "pi"),
+        ("arm_torques", "wrenches"),
+        "Joint torques for F: minimum-norm grasp wrenches plus the internal wrench.",
+    ),
+    _cell("cell_internal_wrench", ("x", "wrenches"), ("internal",), "The internal wrench of grasp wrenches."),
+    _cell("cell_pose_rate", ("x", "xi"), ("x_rate",), "x' from xi (quaternion' = 1/2 w (x) quaternion)."),
+)
 
 
 FUNCTIONS: dict[str, FunctionSpec] = {
@@ -182,6 +256,7 @@ FUNCTIONS: dict[str, FunctionSpec] = {
             kinds=("cooperative",),
             in_c=False,
         ),
+        *CELL_FUNCTIONS,
         FunctionSpec(
             "printed_Y",
             "printed_regressor",

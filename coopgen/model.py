@@ -62,7 +62,7 @@ def available_models() -> list[str]:
 def load_model(name_or_path: str | os.PathLike[str], backend: str = "casadi") -> Model:
     """Load a generated system by name (``"paper-arm"``) or by the path of its folder.
     ``backend`` is ``"casadi"`` (saved Functions) or ``"c"`` (the generated C, compiled once into a
-    cache)."""
+    cache). A cell (kind "cell") loads as a :class:`coopgen.objectspace.CellModel`."""
     if backend not in BACKENDS:
         raise InputError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     folder = find_system(name_or_path)
@@ -73,6 +73,10 @@ def load_model(name_or_path: str | os.PathLike[str], backend: str = "casadi") ->
         from .backends.c import CBackend  # compiles on load: only when asked for
 
         impl = CBackend(folder, info)
+    if info.kind == "cell":
+        from .objectspace.model import CellModel  # coordinates of the object's pose
+
+        return CellModel(folder, info, impl)  # type: ignore[return-value]
     return Model(folder, info, impl)
 
 

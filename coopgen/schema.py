@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-FORMAT = 2
+FORMAT = 3
 
 
 class SchemaError(ValueError):
@@ -106,12 +106,57 @@ class CooperativeInfo:
 
 
 @dataclass(frozen=True)
+class CellGraspInfo:
+    type: str  # "rigid" | "point"
+    at: list[float]  # the tool frame's origin in the object frame
+    rpy: list[float]  # the tool frame's orientation in the object frame
+
+
+@dataclass(frozen=True)
+class CellArmInfo:
+    name: str
+    system: str  # the arm's own name (its description's)
+    source: str  # the arm's description, as the cell file names it
+    joints: list[JointInfo]
+    base_origin: list[float]
+    base_yaw: float
+    grasp: CellGraspInfo
+    q_nominal: list[float]
+    posture: list[str]  # joints that are coordinates of the cell
+    params: list[int]  # [start, stop) of the arm's parameters in pi
+
+
+@dataclass(frozen=True)
+class CellObjectInfo:
+    mass: float
+    com: list[float]
+    inertia: dict[str, float]  # about the CoM, object axes
+    nominal_origin: list[float]
+    nominal_rpy: list[float]
+    params: list[int]  # [start, stop) of the object's ten standard parameters in pi
+
+
+@dataclass(frozen=True)
+class CellInfo:
+    """A cell: coordinates x (object position, quaternion (x, y, z, w), posture joints), velocity
+    xi (the object's twist in world axes, posture rates), grasp wrench entries and the parts."""
+
+    configuration: list[str]  # names of x's entries
+    velocity: list[str]  # names of xi's entries
+    x_nominal: list[float]
+    n_wrench: int
+    arms: list[CellArmInfo]
+    object: CellObjectInfo
+    ik: dict[str, int]  # the inverse-kinematics program: stages, steps, final_steps
+
+
+@dataclass(frozen=True)
 class SystemInfo:
     """Everything ``model.json`` holds about one generated system."""
 
     format: int
     name: str
-    kind: str  # "arm" | "cooperative"
+    kind: str  # "arm" | "cooperative" | "cell"
     source: str  # the description, as generation named it
     source_sha256: str
     n_joints: int
@@ -124,10 +169,21 @@ class SystemInfo:
     c: CInfo
     ik_branch: IkBranch | None = None
     cooperative: CooperativeInfo | None = None
+    cell: CellInfo | None = None
 
     @property
     def arm_sizes(self) -> list[int]:
+        if self.cell is not None:
+            return [len(a.joints) for a in self.cell.arms]
         return [a.n_joints for a in self.cooperative.arms] if self.cooperative else [self.n_joints]
+
+    @property
+    def sizes(self) -> dict[str, int]:
+        """The contract's dimensions (coopgen.contract): n, p, m, and a cell's nx and nw."""
+        out = {"n": self.n_joints, "p": len(self.param_names), "m": sum(self.arm_sizes)}
+        out["nx"] = len(self.cell.configuration) if self.cell else self.n_joints
+        out["nw"] = self.cell.n_wrench if self.cell else 0
+        return out
 
 
 def _parse(tp: Any, value: Any, where: str) -> Any:
@@ -196,6 +252,6 @@ def read_system_info(path: Path) -> SystemInfo:
             "(`make generate`, or `coopgen derive`)"
         )
     info = parse_dataclass(SystemInfo, data, str(path))
-    if info.kind not in ("arm", "cooperative"):
-        raise SchemaError(f"{path}.kind: expected 'arm' or 'cooperative', got {info.kind!r}")
+    if info.kind not in ("arm", "cooperative", "cell"):
+        raise SchemaError(f"{path}.kind: expected 'arm', 'cooperative' or 'cell', got {info.kind!r}")
     return info

@@ -23,12 +23,15 @@ from importlib import metadata
 from pathlib import Path
 
 from .derive.closed_chain import derive_cooperative
+from .derive.object_cell import derive_cell
 from .derive.system import DerivedSystem, derive_arm, with_lagrangian
 from .describe.arm import ArmDescription, load_arm
+from .describe.cell import load_cell
 from .describe.fields import DescriptionError
 from .describe.files import description_kind, read_toml
 from .describe.urdf import load_urdf
 from .describe.urdf_reference import PackageMissing, load_urdf_reference
+from .emit.c import cell as emit_cell_c
 from .emit.c import render as emit_c
 from .emit.casadi import functions as emit_casadi
 from .output import Fault, install_folder, no_fault, recover, remove_folder, staging_folder, write_file
@@ -43,7 +46,14 @@ INDEX = "index.json"
 # Emitters run per system after the CasADi functions; each writes into the system's folder and
 # returns metadata to record.
 Emitter = Callable[[DerivedSystem, Path], dict]
-EMITTERS: list[tuple[str, Emitter]] = [("casadi", emit_casadi.emit), ("c", emit_c.emit)]
+
+
+def emit_c_of(sys_: DerivedSystem, folder: Path) -> dict:
+    """A system's standalone C (a cell's has its own API: coopgen.contract, kind "cell")."""
+    return (emit_cell_c.emit if sys_.kind == "cell" else emit_c.emit)(sys_, folder)
+
+
+EMITTERS: list[tuple[str, Emitter]] = [("casadi", emit_casadi.emit), ("c", emit_c_of)]
 # Steps that see each derived system before it is written (a system may gain functions).
 Hook = Callable[[DerivedSystem], None]
 HOOKS: list[Hook] = [errata.add_printed_regressor]
@@ -102,12 +112,14 @@ def derive(path: Path, derived: dict[str, DerivedSystem], urdf: UrdfSelection | 
         return derive_arm(load_arm(path))
     if kind == "cooperative":
         return derive_cooperative(path, derived)
-    raise DescriptionError(f"{path}: field 'kind' = {kind!r}: expected 'arm' or 'cooperative'")
+    if kind == "cell":
+        return derive_cell(path, derived)
+    raise DescriptionError(f"{path}: field 'kind' = {kind!r}: expected 'arm', 'cooperative' or 'cell'")
 
 
 def ordered(paths: list[Path]) -> list[Path]:
-    """Arms before the cooperative systems that use them."""
-    return sorted(paths, key=lambda p: (kind_of(p) == "cooperative", p.name))
+    """Arms before the cooperative systems and cells that use them."""
+    return sorted(paths, key=lambda p: (kind_of(p) in ("cooperative", "cell"), p.name))
 
 
 def derivation_digest() -> str:
@@ -137,6 +149,10 @@ def inputs_digest(path: Path, derivation: str, urdf: UrdfSelection | None = None
         return h.hexdigest()
     if kind_of(path) == "urdf":
         h.update(load_urdf_reference(path).locate().read_bytes())
+        return h.hexdigest()
+    if kind_of(path) == "cell":
+        for file in load_cell(path).files():
+            h.update(file.read_bytes())
         return h.hexdigest()
     if kind_of(path) == "cooperative":
         arms = read_toml(path)[0].get("arms", [])

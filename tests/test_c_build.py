@@ -85,6 +85,8 @@ def test_header_declares_the_api_and_sizes() -> None:
         assert f"#define {P}_N_PARAMS {len(meta['param_names'])}\n" in text
         assert meta["source"] in text and meta["source_sha256"] in text and "Do not edit" in text
         for spec in FUNCTIONS.values():
+            if spec.kinds == ("cell",):
+                continue  # a cell's own functions (tests/test_cell_c.py)
             declared = re.search(rf"\bint {prefix}_{spec.c_name}\(", text) is not None
             assert declared == spec.in_c, spec.c_name
         for ctrl in CONTROLLERS.values():

@@ -374,6 +374,7 @@ def test_description_kind(tmp_path):
     (tmp_path / "robot.toml").write_text("kind = 'robot'\n")
     assert description_kind(MODELS / "ur5.toml") == "urdf"
     with pytest.raises(
-        DescriptionError, match=r"robot\.toml: field 'kind' = 'robot': expected 'arm', 'cooperative' or"
+        DescriptionError,
+        match=r"robot\.toml: field 'kind' = 'robot': expected 'arm', 'cooperative', 'urdf' or",
     ):
         description_kind(tmp_path / "robot.toml")

@@ -20,11 +20,15 @@ from .c_library import build_library
 from .casadi import SavedFunctions, system_sizes
 
 ERR_SINGULAR = -100
+ERR_NOT_FINITE = -101
+ERR_NO_CLOSURE = -102  # a cell: the arms' inverse kinematics does not close both grasps at x
 
 
 def c_functions(info: SystemInfo) -> dict[str, tuple[FunctionSpec, dict[str, Arg]]]:
     """The functions a system's C carries, each with its argument table."""
     out = {name: (spec, ARGS) for name, spec in FUNCTIONS.items() if spec.in_c and name in info.functions}
+    if info.kind == "cell":
+        return out  # a cell's C carries its own functions only (coopgen.contract, kind "cell")
     for ctrl in CONTROLLERS.values():
         out[ctrl.step.name] = (ctrl.step, ARGS | ctrl.step_args)
     return out
@@ -88,6 +92,12 @@ class _Entry:
         name = self.spec.name
         if code == ERR_SINGULAR:
             return EvaluationError(f"{name}: H(q) is singular for these parameters (C error {code})")
+        if code == ERR_NOT_FINITE:
+            return EvaluationError(f"{name}: the result is not finite at these arguments (C error {code})")
+        if code == ERR_NO_CLOSURE:
+            return EvaluationError(
+                f"{name}: x is out of the cell's reach, a grasp does not close (C error {code})"
+            )
         k = -code
         if 1 <= k <= len(self.args):
             return InputError(

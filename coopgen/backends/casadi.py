@@ -13,8 +13,9 @@ from ..schema import SystemInfo
 
 
 def system_sizes(info: SystemInfo) -> dict[str, int]:
-    """The contract's dimensions for one system: n, p and m (the joints of all its arms)."""
-    return {"n": info.n_joints, "p": len(info.param_names), "m": sum(info.arm_sizes)}
+    """The contract's dimensions for one system: n, p and m (the joints of all its arms), and a
+    cell's nx and nw."""
+    return info.sizes
 
 
 class SavedFunctions:

@@ -65,6 +65,7 @@ class DerivedSystem:
     description_files: dict[str, str] = field(default_factory=dict)
     forms: RecursiveForms | None = None  # the recursive forms emission prints (arms)
     description: ArmDescription | None = None  # an arm's parsed description
+    cell: Any = None  # a cell's reduction (object_space.Cell): its C prints from it
 
     @property
     def n(self) -> int:

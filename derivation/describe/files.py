@@ -16,7 +16,7 @@ from typing import Any
 from .fields import DescriptionError, FieldReader
 from .schema import MAX_FILE_BYTES
 
-KINDS = ("arm", "cooperative", "urdf")
+KINDS = ("arm", "cooperative", "urdf", "cell")
 ARM_FILE_PART = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")
 
 
@@ -65,7 +65,7 @@ def description_kind(path: Path) -> str:
     kind = data.get("kind", "arm")
     if kind not in KINDS:
         raise DescriptionError(
-            f"{path}: field 'kind' = {str(kind)[:80]!r}: expected 'arm', 'cooperative' or 'urdf'"
+            f"{path}: field 'kind' = {str(kind)[:80]!r}: expected 'arm', 'cooperative', 'urdf' or 'cell'"
         )
     return kind
 

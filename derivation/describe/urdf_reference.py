@@ -61,12 +61,19 @@ class UrdfReference:
 
 def load_urdf_reference(path: Path) -> UrdfReference:
     data, _ = read_toml(path)
+    FieldReader(path, {}, {}).keys(data, "", REFERENCE_KEYS)
+    return parse_urdf_reference(data, path)
+
+
+def parse_urdf_reference(data: dict, path: Path, where: str = "") -> UrdfReference:
+    """The reference in ``data`` (the keys of REFERENCE_KEYS; ``where`` prefixes the fields named
+    in errors, for a reference written inside another file's table)."""
     r = FieldReader(path, {}, {})
-    r.keys(data, "", REFERENCE_KEYS)
-    name = r.name(data, "name", "name", system=True)
+    at = f"{where}." if where else ""
+    name = r.name(data, "name", f"{at}name", system=True)
     package = data.get("package")
     if not isinstance(package, str) or not package.replace("-", "").replace("_", "").isalnum():
-        raise r.fail("package", package, "expected the name of an installed distribution")
+        raise r.fail(f"{at}package", package, "expected the name of an installed distribution")
     file = data.get("file")
     parts = PurePosixPath(file).parts if isinstance(file, str) else ()
     if (
@@ -75,15 +82,15 @@ def load_urdf_reference(path: Path) -> UrdfReference:
         or any(p in ("..", ".") for p in parts)
         or not file.endswith(".urdf")
     ):
-        raise r.fail("file", file, "expected a relative path ending in .urdf, without '..'")
+        raise r.fail(f"{at}file", file, "expected a relative path ending in .urdf, without '..'")
     links = {k: data.get(k) for k in ("base", "tip")}
     for key, value in links.items():
         if value is not None and not isinstance(value, str):
-            raise r.fail(key, value, "expected a link name")
+            raise r.fail(f"{at}{key}", value, "expected a link name")
     lock = data.get("lock", {})
     if not isinstance(lock, dict) or not all(
         isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in lock.values()
     ):
-        raise r.fail("lock", lock, "expected a table of joint = value (rad or m)")
+        raise r.fail(f"{at}lock", lock, "expected a table of joint = value (rad or m)")
     locks = tuple((str(k), float(v)) for k, v in lock.items())
     return UrdfReference(path, name, package, file, links["base"], links["tip"], locks)

@@ -1,0 +1,149 @@
+"""A cell's standalone C99: ``<system>/c/`` holds ``<prefix>.h``, ``<prefix>.c``, an example, a
+Makefile and a README, rendered from ``templates/cell*.jinja``.
+
+Every public function is one of the contract's cell functions (``coopgen.contract``, kind
+"cell"), with the same arguments. The inverse kinematics is one kernel (the arms' joints from x);
+each public function that needs the joints runs it once, checks that both grasps close there, and
+hands the joints to its own kernel, so the long Newton program is printed once, not per function.
+Kernels are printed from CasADi's instruction list (``kernels.casadi_kernel``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+from coopgen.contract import ARGS, CELL_FUNCTIONS, FunctionSpec
+
+from ...derive.object_functions import CellSymbols, cell_outputs
+from ...derive.object_ik import arm_joints
+from ...derive.system import DerivedSystem
+from .kernels import Kernel, casadi_kernel
+from .printer import c_double, ops_summary, wrap_declaration
+from .render import FOLDER, c_prefix, c_signature, environment
+
+CLOSURE_TOL = 1e-9  # m and rad: a grasp this far from its tool frame is not held
+
+
+def _kernel(name: str, inputs: list[tuple[str, ca.SX]], outputs: list[tuple[str, ca.SX]]) -> Kernel:
+    k = casadi_kernel(name, inputs, outputs)
+    params = [f"const double *{a}" for a, _ in inputs] + [f"double *{a}" for a, _ in outputs]
+    k.signature_text = wrap_declaration(f"static void kernel_{name}", params)
+    k.unused = [a for a in k.unused if a not in ("s", "c")]
+    return k
+
+
+def cell_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
+    """``ik`` (x -> q_arms) and one kernel per cell function of its inputs and q_arms."""
+    cell = sys.cell
+    s = CellSymbols.of(cell)
+    q_arms = ca.SX.sym("q_arms", cell.m)
+    qs, k = [], 0
+    for arm in cell.arms:
+        qs.append(q_arms[k : k + arm.blocks.n])
+        k += arm.blocks.n
+    outputs = cell_outputs(cell, s, qs)
+    symbols = s.inputs()
+    kernels = {
+        "ik": _kernel(
+            "ik", [("x", s.x)], [("q_arms", ca.vertcat(*arm_joints(cell.arms, s.x, cell.x_nominal)))]
+        )
+    }
+    for spec in CELL_FUNCTIONS:
+        if spec.name == "cell_arm_configurations":
+            continue  # the ik kernel itself
+        ins = [(a, symbols[a]) for a in spec.inputs] + [("q_arms", q_arms)]
+        outs = [(o, outputs[spec.name][o]) for o in spec.outputs]
+        kernels[spec.name] = _kernel(spec.name, ins, outs)
+    return kernels
+
+
+def _function(prefix: str, spec: FunctionSpec, kernels: dict[str, Kernel]) -> dict[str, Any]:
+    args = []
+    for position, arg in enumerate(spec.args(ARGS), start=1):
+        args.append(
+            {
+                "name": arg.name,
+                "position": position,
+                "length": arg.c_length(),
+                "unit": arg.unit,
+                "doc": arg.doc,
+                "output": arg.name in spec.outputs,
+            }
+        )
+    own = kernels.get(spec.name)
+    joints = own is None or "q_arms" not in own.unused
+    plan = ["ik"] + ([spec.name] if own is not None else [])
+    return {
+        "name": spec.name,
+        "c_name": spec.c_name,
+        "signature": c_signature(prefix, spec, ARGS),
+        "summary": spec.summary,
+        "args": args,
+        "kernel": own.name if own is not None else None,
+        "joints": joints,
+        "has_x": "x" in spec.inputs,
+        "ops": "; ".join(f"{k}: {ops_summary(kernels[k].ops)}" for k in plan if k in kernels),
+    }
+
+
+def cell_context(sys: DerivedSystem) -> dict[str, Any]:
+    cell = sys.cell
+    prefix = c_prefix(sys.name)
+    kernels = cell_kernels(sys)
+    functions = [_function(prefix, spec, kernels) for spec in CELL_FUNCTIONS]
+    param_sets = [{"name": k, "numbers": [c_double(x) for x in v]} for k, v in sys.param_sets.items()]
+    return {
+        "system": sys.name,
+        "prefix": prefix,
+        "PREFIX": prefix.upper(),
+        "source": sys.source,
+        "sha256": sys.source_sha256,
+        "n": cell.n,
+        "nx": cell.nx,
+        "m": cell.m,
+        "w": cell.n_wrench,
+        "n_params": cell.n_params,
+        "param_names": list(sys.param_names),
+        "param_sets": param_sets,
+        "configuration": sys.extra["cell"]["configuration"],
+        "velocity": sys.extra["cell"]["velocity"],
+        "x_nominal": [c_double(v) for v in cell.x_nominal],
+        "kernels": list(kernels.values()),
+        "functions": functions,
+        "gravity": c_double(sys.gravity),
+        "closure_tol": c_double(CLOSURE_TOL),
+    }
+
+
+RENDERED = (
+    ("cell.h.jinja", "{prefix}.h"),
+    ("cell.c.jinja", "{prefix}.c"),
+    ("cell_example.c.jinja", "example.c"),
+    ("Makefile.jinja", "Makefile"),
+    ("cell_README.md.jinja", "README.md"),
+)
+
+
+def render_cell(sys: DerivedSystem, folder: Path) -> dict[str, Any]:
+    """Write the cell's C into ``folder``; return what model.json records."""
+    ctx = cell_context(sys)
+    env = environment()
+    folder.mkdir(parents=True, exist_ok=True)
+    prefix = ctx["prefix"]
+    for template, target in RENDERED:
+        (folder / target.format(prefix=prefix)).write_text(env.get_template(template).render(ctx))
+    return {
+        "prefix": prefix,
+        "form": "casadi",
+        "header": f"{FOLDER}/{prefix}.h",
+        "source": f"{FOLDER}/{prefix}.c",
+        "operations": {k.name: k.ops for k in ctx["kernels"]},
+    }
+
+
+def emit(sys: DerivedSystem, folder: Path) -> dict[str, Any]:
+    """The generate step's emitter for a cell: ``folder`` is ``<out>/<system>``."""
+    return render_cell(sys, folder / FOLDER)

@@ -1,0 +1,70 @@
+"""A cell's standalone C: it builds warning-free as strict C99 and its example's own checks pass
+(Y pi against inverse dynamics, forward against inverse dynamics, W^T tau against F, the internal
+wrench read back); through the C backend every function equals the saved CasADi Function at random
+states, and bad input and out-of-reach poses give the documented errors."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from cells import cell_folder
+
+import coopgen
+from coopgen.contract import CELL_FUNCTIONS
+from coopgen.errors import EvaluationError, InputError
+
+CELLS = ("two-ur5", "two-panda")
+STRICT = "-std=c99 -pedantic -Wall -Wextra -Werror -O0"
+
+
+@pytest.mark.skipif(shutil.which("cc") is None and shutil.which("make") is None, reason="no C toolchain")
+@pytest.mark.parametrize("name", CELLS)
+def test_the_c_builds_strict_and_its_example_checks_pass(tmp_path, name) -> None:
+    folder = cell_folder(name) / "c"
+    build = subprocess.run(
+        ["make", f"BUILD={tmp_path}", f"CFLAGS={STRICT}"], cwd=folder, capture_output=True, text=True
+    )
+    assert build.returncode == 0, build.stderr[-3000:]
+    run = subprocess.run([str(tmp_path / "example")], capture_output=True, text=True)
+    print(run.stdout)
+    assert run.returncode == 0 and "|Y pi - F|" in run.stdout
+
+
+def arguments(model, rng: np.random.Generator, spec) -> list[np.ndarray]:
+    x = model.x_nominal.copy()
+    x[:3] += rng.uniform(-0.05, 0.05, 3)
+    x[7:] += rng.uniform(-0.1, 0.1, model.n - 6)
+    values = {"x": x, "pi": model.param_sets["nominal"] * rng.uniform(0.8, 1.2, model.n_params)}
+    for a in spec.inputs:
+        if a not in values:
+            size = {"internal": 6, "wrenches": model.sizes["nw"]}.get(a, model.n)
+            values[a] = rng.normal(0, 1, size)
+    return [values[a] for a in spec.inputs]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CELLS)
+def test_the_c_backend_equals_the_casadi_functions(name) -> None:
+    folder = cell_folder(name)
+    c, cas = coopgen.load_model(folder, backend="c"), coopgen.load_model(folder)
+    rng = np.random.default_rng(2)
+    for spec in CELL_FUNCTIONS:
+        for _ in range(10):
+            args = arguments(cas, rng, spec)
+            ours, theirs = c.backend.call_all(spec.name, *args), cas.backend.call_all(spec.name, *args)
+            for a, b in zip(ours, theirs):
+                assert np.abs(a - b).max() <= 1e-10 * max(1.0, np.abs(b).max()), spec.name
+    x = cas.x_nominal.copy()
+    with pytest.raises(InputError, match="argument 'x' is invalid"):
+        c.backend.call("cell_inertia", np.r_[x[:3], 0, 0, 0, 0, x[7:]], cas.param_sets["nominal"])
+    with pytest.raises(InputError, match="argument 'xi' is invalid"):
+        c.backend.call("cell_coriolis", x, np.full(cas.n, np.nan), cas.param_sets["nominal"])
+    far = x.copy()
+    far[2] += 3.0
+    with pytest.raises(EvaluationError, match="out of the cell's reach"):
+        c.backend.call("cell_gravity", far, cas.param_sets["nominal"])
+    with pytest.raises(EvaluationError, match="cannot hold both grasps"):
+        c.g(far)
