@@ -124,6 +124,9 @@ class CellArmInfo:
     q_nominal: list[float]
     posture: list[str]  # joints that are coordinates of the cell
     params: list[int]  # [start, stop) of the arm's parameters in pi
+    urdf: str  # "package:file" of the arm's URDF when an installed package ships it, else ""
+    tip: str  # the URDF link that is the tool frame ("" for an arm description)
+    locks: dict[str, float]  # the URDF joints held fixed
 
 
 @dataclass(frozen=True)

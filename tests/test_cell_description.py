@@ -45,7 +45,7 @@ FIELD_ERRORS = [
     ("two-ur5", [('rpy = [0, 0, "pi"] }', 'rpy = [0, 0.1, "pi"] }')], "arms[1].base.rpy", "yaw"),
     (
         "two-ur5",
-        [("seed = [0, -1.2, 1.8, -2.2, -1.57, 0]", "seed = [0, 1]")],
+        [("seed = [-0.317, -1.852, 2.287, -2.005, -1.571, -1.888]", "seed = [0, 1]")],
         "arms[0].seed",
         "6 joint values",
     ),
@@ -57,7 +57,7 @@ FIELD_ERRORS = [
     ),
     (
         "two-ur5",
-        [('type = "rigid"\nat = [-0.15, 0, 0]', 'type = "point"\nat = [-0.15, 0, 0]')],
+        [('type = "rigid"\nat = [-0.15, 0, 0.05]', 'type = "point"\nat = [-0.15, 0, 0.05]')],
         "grasps[0].rpy",
         "no orientation",
     ),  # fmt: skip
@@ -103,7 +103,7 @@ def test_a_three_joint_arm_cannot_hold_a_rigid_grasp(tmp_path) -> None:
         tmp_path,
         "two-ur5",
         (arm, 'description = "paper-arm.toml"'),
-        ("seed = [0, -1.2, 1.8, -2.2, -1.57, 0]", "seed = [0, 1, -1.5]"),
+        ("seed = [-0.317, -1.852, 2.287, -2.005, -1.571, -1.888]", "seed = [0, 1, -1.5]"),
     )
     with pytest.raises(
         DescriptionError, match=r"grasps\[0\]\.type.*over-constrains the chain: arm 'left' has 3 joints"
@@ -112,7 +112,7 @@ def test_a_three_joint_arm_cannot_hold_a_rigid_grasp(tmp_path) -> None:
 
 
 def test_a_grasp_out_of_reach_is_refused(tmp_path) -> None:
-    path = variant(tmp_path, "two-ur5", ("origin = [0.5, 0, 0.3]", "origin = [0.5, 0, 2.5]"))
+    path = variant(tmp_path, "two-ur5", ("origin = [0.5, 0, 0.2]", "origin = [0.5, 0, 2.5]"))
     with pytest.raises(DescriptionError) as info:
         derive_cell(path, {})
     assert re.search(
@@ -138,10 +138,13 @@ def test_a_singular_nominal_pose_is_refused(tmp_path) -> None:
 
 
 def test_two_point_contacts_leave_the_object_uncontrolled(tmp_path) -> None:
-    point = ('type = "rigid"\nat = [-0.15, 0, 0]\nrpy = [0, "pi/2", 0]', 'type = "point"\nat = [-0.15, 0, 0]')
+    point = (
+        'type = "rigid"\nat = [-0.15, 0, 0.05]\nrpy = ["pi", 0, 0]',
+        'type = "point"\nat = [-0.15, 0, 0.05]',
+    )
     point_b = (
-        'type = "rigid"\nat = [0.15, 0, 0]\nrpy = [0, "pi/2", "pi"]',
-        'type = "point"\nat = [0.15, 0, 0]',
+        'type = "rigid"\nat = [0.15, 0, 0.05]\nrpy = ["pi", 0, "pi"]',
+        'type = "point"\nat = [0.15, 0, 0.05]',
     )
     wrists = 'posture = ["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]'
     left, right = "base = { origin = [0, 0, 0]", "base = { origin = [1.0, 0, 0]"

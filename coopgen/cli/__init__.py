@@ -7,9 +7,9 @@ import argparse
 import sys
 
 from .. import __version__
-from . import derive, import_urdf, info, reproduce, simulate
+from . import demo, derive, import_urdf, info, reproduce, simulate
 
-COMMANDS = (info, derive, import_urdf, simulate, reproduce)
+COMMANDS = (info, derive, import_urdf, simulate, reproduce, demo)
 EXIT_USAGE = 2  # bad input: the message names the field and the value
 
 

@@ -106,11 +106,10 @@ class AdaptiveController(Controller):
             return x
         return ops.fmin(ops.fmax(x, self.pi_lo), self.pi_hi)
 
-    def lyapunov(self, ops: Any, H: Any, q: Any, qd: Any, ref: Any, x: Any, plant_pi: Any) -> Any:
+    def own_lyapunov(self, ops: Any, x: Any, plant_pi: Any) -> Any:
+        """1/2 (pi_hat - pi)^T K_pi (pi_hat - pi)."""
         d = x - plant_pi
-        return super().lyapunov(ops, H, q, qd, ref, x, plant_pi) + 0.5 * ops.matmul(
-            ops.transpose(d), self.kpi * d
-        )
+        return 0.5 * ops.matmul(ops.transpose(d), self.kpi * d)
 
     def effective_parameters(self, signals: dict[str, Array]) -> Array:
         return signals["pi_hat"][-1]

@@ -134,7 +134,12 @@ class Controller(ABC):
         """V = 1/2 sigma^T H sigma + e^T Lambda K_D e (+ the controller's own term)."""
         e, _, _, _, sigma = tracking_errors(q, qd, ref[0], ref[1], ref[2], self.lam)
         tr = ops.transpose
-        return 0.5 * ops.matmul(tr(sigma), ops.matmul(H, sigma)) + ops.matmul(tr(e), self.lam * self.kd * e)
+        V = 0.5 * ops.matmul(tr(sigma), ops.matmul(H, sigma)) + ops.matmul(tr(e), self.lam * self.kd * e)
+        return V + self.own_lyapunov(ops, x, plant_pi)
+
+    def own_lyapunov(self, ops: Any, x: Any, plant_pi: Any) -> Any:
+        """The controller's own term of V (its state's; 0 when it has none)."""
+        return 0.0
 
     def effective_parameters(self, signals: dict[str, Array]) -> Array:
         """The parameter vector the law ended a run with (its model of the plant)."""

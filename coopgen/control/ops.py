@@ -32,6 +32,16 @@ class NumpyOps:
     def norm(a: Any) -> Any:
         return np.linalg.norm(a)
 
+    @staticmethod
+    def vector(items: Any) -> Any:
+        """A vector of scalars and vectors, in order."""
+        return np.concatenate([np.atleast_1d(np.asarray(x, dtype=float)).ravel() for x in items])
+
+    @staticmethod
+    def matrix(rows: Any) -> Any:
+        """A matrix from rows of scalars."""
+        return np.array([[float(x) for x in row] for row in rows])
+
 
 class CasadiOps:
     """The same operations on CasADi SX/MX expressions (column vectors)."""
@@ -49,6 +59,14 @@ class CasadiOps:
     @staticmethod
     def transpose(a: Any) -> Any:
         return a.T
+
+    @staticmethod
+    def vector(items: Any) -> Any:
+        return ca.vertcat(*items)
+
+    @staticmethod
+    def matrix(rows: Any) -> Any:
+        return ca.vertcat(*[ca.horzcat(*row) for row in rows])
 
 
 NUMPY = NumpyOps()

@@ -20,6 +20,8 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from coopgen.objectspace.geometry import quaternion_of
+
 from ..describe.cell import CellArm, CellDescription, load_cell
 from ..describe.toml_export import description_to_toml
 from ..stages import stage
@@ -34,25 +36,6 @@ from .system import DESCRIPTION_FILE, DerivedSystem, derive_arm
 SINGULAR_RATIO = 1e-6  # smallest / largest singular value of [J rows; posture rows] at the nominal pose
 SAMPLE_STATES = 60  # states for the base parameters
 SAMPLE_SPREAD = (0.05, 0.2, 0.2)  # m, rad, rad: position, orientation and posture around the nominal
-
-
-def quaternion_of(R: np.ndarray) -> np.ndarray:
-    """The unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method)."""
-    t = np.trace(R)
-    k = int(np.argmax([t, R[0, 0], R[1, 1], R[2, 2]]))
-    if k == 0:
-        w = 0.5 * np.sqrt(1 + t)
-        q = np.array(
-            [(R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w), w]
-        )
-    else:
-        i, j, m = k - 1, k % 3, (k + 1) % 3
-        v = np.zeros(3)
-        v[i] = 0.5 * np.sqrt(1 + R[i, i] - R[j, j] - R[m, m])
-        v[j] = (R[j, i] + R[i, j]) / (4 * v[i])
-        v[m] = (R[m, i] + R[i, m]) / (4 * v[i])
-        q = np.array([*v, (R[m, j] - R[j, m]) / (4 * v[i])])
-    return q if q[3] >= 0 else -q
 
 
 def arm_system(arm: CellArm, derived: dict[str, DerivedSystem]) -> DerivedSystem:
@@ -169,6 +152,9 @@ def cell_metadata(desc: CellDescription, cell: Cell, systems: list[DerivedSystem
                 "q_nominal": held.q_nominal.tolist(),
                 "posture": [a.joint_names[j] for j in a.posture],
                 "params": [block.start, block.stop],
+                "urdf": a.package_urdf,
+                "tip": getattr(a.desc, "tip_link", ""),
+                "locks": dict(getattr(a.desc, "locks", {})),
             }
         )
     obj = desc.obj

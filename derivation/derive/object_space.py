@@ -127,7 +127,8 @@ def arm_motion(cell: Cell, i: int, x: ca.SX, q: ca.SX, V: ca.SX) -> ArmMotion:
     W = K_inv @ B
     qd = W @ V
     w = V[3:6]
-    dA = grasp_rows(arm, ca.cross(w, r)) - grasp_rows(arm, ca.SX.zeros(3))  # only -[r']x changes
+    top = ca.horzcat(ca.SX.zeros(3, 3), -skew(ca.cross(w, r)))  # A_i': r_i' = w x r_i
+    dA = top if arm.kind == "point" else ca.vertcat(top, ca.SX.zeros(3, 6))
     dB = ca.vertcat(ca.horzcat(dA, ca.SX.zeros(rows, cell.k)), ca.SX.zeros(len(arm.posture), n))
     dK = ca.vertcat(arm.blocks.jdot(q, qd)[:rows, :], ca.SX.zeros(len(arm.posture), n_i))
     Wd = K_inv @ (dB - dK @ W)

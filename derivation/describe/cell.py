@@ -77,6 +77,7 @@ class CellArm:
     seed: np.ndarray  # joints near the nominal pose
     posture: list[int]  # joints that are coordinates of the cell
     files: list[Path] = field(default_factory=list)  # what it was read from
+    package_urdf: str = ""  # "package:file" of the URDF an installed package ships, if it is one
 
     @property
     def n(self) -> int:
@@ -210,8 +211,9 @@ def read_chain(r: FieldReader, entry: dict, where: str) -> tuple[str | None, str
 
 def arm_description(
     r: FieldReader, path: Path, entry: dict, where: str
-) -> tuple[ArmDescription, str, list[Path]]:
-    """The arm a cell's entry names: (its description, how the file names it, the files read)."""
+) -> tuple[ArmDescription, str, list[Path], str]:
+    """The arm a cell's entry names: (its description, how the file names it, the files read, the
+    "package:file" of its URDF when an installed package ships it)."""
     root, tip, locks = read_chain(r, entry, where)
     chain = [k for k in CHAIN_KEYS if k in entry]
     if "description" in entry:
@@ -220,32 +222,34 @@ def arm_description(
             raise r.fail(f"{where}.description", file, "give either description, or package and file")
         target = referenced_file(r, path, file, f"{where}.description")
         if target.suffix.lower() == ".urdf":
-            return load_urdf(target, root, tip, locks), str(file), [target]
+            return load_urdf(target, root, tip, locks), str(file), [target], ""
         if chain:
             raise r.fail(
                 f"{where}.{chain[0]}", entry[chain[0]], "root, tip and lock select a chain of a URDF"
             )
         kind = description_kind(target)
         if kind == "arm":
-            return load_arm(target), str(file), [target]
+            return load_arm(target), str(file), [target], ""
         if kind != "urdf":
             raise r.fail(f"{where}.description", file, f"a {kind} description is not an arm")
         ref = load_urdf_reference(target)
         urdf = ref.locate()
-        return load_urdf(urdf, ref.base, ref.tip, dict(ref.locks), ref.name), str(file), [target, urdf]
+        desc = load_urdf(urdf, ref.base, ref.tip, dict(ref.locks), ref.name)
+        return desc, str(file), [target, urdf], f"{ref.package}:{ref.file}"
     if "package" not in entry:
         raise DescriptionError(f"{path}: field '{where}.description' is missing (or give package and file)")
     raw = {"name": entry["name"].lower(), "package": entry["package"], "file": entry.get("file")}
     ref = parse_urdf_reference(raw, path, where)
     urdf = ref.locate()
-    return load_urdf(urdf, root, tip, locks), f"{ref.package}:{ref.file}", [urdf]
+    source = f"{ref.package}:{ref.file}"
+    return load_urdf(urdf, root, tip, locks), source, [urdf], source
 
 
 def read_arm(r: FieldReader, path: Path, entry: dict, i: int) -> CellArm:
     where = f"arms[{i}]"
     r.keys(entry, where, CELL_ARM_KEYS)
     name = r.name(entry, "name", f"{where}.name")
-    desc, source, files = arm_description(r, path, entry, where)
+    desc, source, files, package_urdf = arm_description(r, path, entry, where)
     origin, rpy = read_pose(r, r.get(entry, "base", f"{where}.base"), f"{where}.base")
     if rpy[0] != 0 or rpy[1] != 0:
         # the arm is derived with gravity along its base's -z
@@ -253,7 +257,7 @@ def read_arm(r: FieldReader, path: Path, entry: dict, i: int) -> CellArm:
     seed = r.get(entry, "seed", f"{where}.seed")
     if not isinstance(seed, list) or len(seed) != desc.n or not all(is_number(v) for v in seed):
         raise r.fail(f"{where}.seed", seed, f"expected {desc.n} joint values (the arm has {desc.n} joints)")
-    arm = CellArm(name, desc, source, origin, rpy[2], np.array(seed, dtype=float), [], files)
+    arm = CellArm(name, desc, source, origin, rpy[2], np.array(seed, dtype=float), [], files, package_urdf)
     names = r.get(entry, "posture", f"{where}.posture", [])
     if (
         not isinstance(names, list)
