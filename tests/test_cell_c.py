@@ -68,3 +68,41 @@ def test_the_c_backend_equals_the_casadi_functions(name) -> None:
         c.backend.call("cell_gravity", far, cas.param_sets["nominal"])
     with pytest.raises(EvaluationError, match="cannot hold both grasps"):
         c.g(far)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CELLS)
+def test_the_c_controller_steps_are_the_python_laws(name) -> None:
+    """Each law's object-space C step (<prefix>_object_<law>_step) against the numpy reference of
+    the same ObjectSpace controller: with and without the adaptive law's box, both robust forms."""
+    from coopgen.control import AdaptiveController, RobustController
+    from coopgen.objectspace import scenario
+    from coopgen.objectspace.control import ObjectSpace
+
+    folder = cell_folder(name)
+    c, cas = coopgen.load_model(folder, backend="c"), coopgen.load_model(folder)
+    lam, kd = scenario.gains(cas)
+    p = scenario.parameters(cas)
+    laws = [
+        *scenario.controllers(cas).values(),
+        ObjectSpace(AdaptiveController(lam, kd, p.kpi, p.pi0)),
+        ObjectSpace(RobustController(lam, kd, p.pi0, p.rho, scenario.EPS, norm_bound=True)),
+    ]
+    rng = np.random.default_rng(8)
+    for ctrl in laws:
+        for _ in range(5):
+            x = (
+                cas.x_nominal
+                + np.r_[rng.uniform(-0.03, 0.03, 3), np.zeros(4), rng.uniform(-0.1, 0.1, cas.n - 6)]
+            )
+            x_des = (
+                cas.x_nominal
+                + np.r_[rng.uniform(-0.03, 0.03, 3), rng.uniform(-0.05, 0.05, 4), np.zeros(cas.n - 6)]
+            )
+            xi, xi_des, xidot_des = (rng.normal(0, 0.3, cas.n) for _ in range(3))
+            state = p.pi0 * rng.uniform(0.9, 1.1, cas.n_params) if ctrl.state is not None else None
+            ours = c.controller_step(ctrl, x, xi, x_des, xi_des, xidot_des, state)
+            theirs = cas.controller_step(ctrl, x, xi, x_des, xi_des, xidot_des, state)
+            assert len(ours) == len(theirs)
+            for a, b in zip(ours, theirs):
+                assert np.abs(a - b).max() <= 1e-9 * max(1.0, np.abs(b).max()), ctrl.name

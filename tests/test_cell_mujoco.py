@@ -21,13 +21,11 @@ import coopgen
 from coopgen.control import ComputedTorqueController
 from coopgen.objectspace import scenario
 from coopgen.objectspace.control import ObjectSpace
-from coopgen.objectspace.demo import INTERNAL_GAIN
+from coopgen.objectspace.demo import INTERNAL_GAIN, SETTLE
 from coopgen.objectspace.simulate import simulate_cell
 
 mujoco = pytest.importorskip("mujoco")
 from coopgen.objectspace.mujoco_loop import CellPlant, run_mujoco  # noqa: E402
-
-SETTLE = 0.1  # s: the internal-wrench regulation's settling (its time constant is 10 ms)
 
 
 @pytest.fixture(scope="module", params=["two-ur5", "two-panda"])

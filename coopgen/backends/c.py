@@ -27,8 +27,13 @@ ERR_NO_CLOSURE = -102  # a cell: the arms' inverse kinematics does not close bot
 def c_functions(info: SystemInfo) -> dict[str, tuple[FunctionSpec, dict[str, Arg]]]:
     """The functions a system's C carries, each with its argument table."""
     out = {name: (spec, ARGS) for name, spec in FUNCTIONS.items() if spec.in_c and name in info.functions}
-    if info.kind == "cell":
-        return out  # a cell's C carries its own functions only (coopgen.contract, kind "cell")
+    if info.kind == "cell":  # its own functions (coopgen.contract, kind "cell") and the laws in object space
+        from ..objectspace.control import object_step, step_table
+
+        for ctrl in CONTROLLERS.values():
+            spec = object_step(ctrl)
+            out[spec.name] = (spec, step_table(ctrl))
+        return out
     for ctrl in CONTROLLERS.values():
         out[ctrl.step.name] = (ctrl.step, ARGS | ctrl.step_args)
     return out

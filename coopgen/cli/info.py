@@ -30,5 +30,8 @@ def run(args: argparse.Namespace) -> int:
         print("H =\n", model.H(q))
         print("C q' =", model.C(q, qd) @ qd)
         print("G =", model.G(q))
-        print("tool =", model.tool_position(q))
+        if model.kind == "cell":  # object-space coordinates: the arms' joints instead of a tool
+            print("arm joints =", [a.round(6).tolist() for a in model.arm_configurations(q)])
+        else:
+            print("tool =", model.tool_position(q))
     return 0

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..arrays import as_vector
-from ..contract import Arg, FunctionSpec
+from ..contract import ARGS, Arg, FunctionSpec
 from ..control import NUMPY, Controller, ControlOutput
 from ..errors import InputError
 from .geometry import orientation_energy, orientation_error, orientation_error_rate, quaternion_matrix
@@ -65,6 +65,23 @@ def object_errors(ops: Any, x: Any, xi: Any, ref: Reference, lam: Any) -> tuple[
     v0 = xi_d + lam * e
     a0 = xidot_d + lam * ed
     return e, ed, v0, a0, v0 - xi
+
+
+def object_step(law: type[Controller]) -> FunctionSpec:
+    """The C step of ``law`` in a cell's object space: the law's own inputs after the cell's state
+    and reference, F for tau (``<prefix>_object_<law>_step``)."""
+    inner = law.step
+    own = tuple(a for a in inner.inputs if a not in ("q", "qd", "q_des", "qd_des", "qdd_des"))
+    outputs = tuple("F" if a == "tau" else a for a in inner.outputs)
+    summary = f"{inner.summary.split(':')[0]} in object space (errors on SE(3)): F for tau."
+    return FunctionSpec(
+        f"object_{inner.name}", f"object_{inner.c_name}", REFERENCE_INPUTS + own, outputs, summary
+    )
+
+
+def step_table(law: type[Controller]) -> dict[str, Arg]:
+    """Every argument of ``object_step(law)``."""
+    return ARGS | law.step_args | STEP_ARGS
 
 
 @dataclass(frozen=True)
@@ -100,12 +117,7 @@ class ObjectSpace(Controller):
 
     @property
     def step(self) -> FunctionSpec:  # type: ignore[override]
-        inner = self.law_of.step
-        own = tuple(a for a in inner.inputs if a not in ("q", "qd", "q_des", "qd_des", "qdd_des"))
-        outputs = tuple("F" if a == "tau" else a for a in inner.outputs)
-        return FunctionSpec(
-            f"object_{inner.name}", f"object_{inner.c_name}", REFERENCE_INPUTS + own, outputs, inner.summary
-        )
+        return object_step(type(self.law_of))
 
     def bind(self, model: CellModel) -> ObjectSpace:  # type: ignore[override]
         inner = self.law_of.bind(model)

@@ -27,6 +27,7 @@ from .simulate import CellLog, simulate_cell
 
 PLANTS = ("own", "mujoco")
 INTERNAL_GAIN = 100.0  # 1/s: the integral regulation of the internal wrench on MuJoCo (10 ms)
+SETTLE = 0.1  # s: the internal wrench is compared with its command from then on
 
 
 def shipped_description(system: str) -> Path:
@@ -58,11 +59,11 @@ def cell_model(system: str, out: Path, log: Callable[[str], None]) -> CellModel:
     return model
 
 
-def internal_error(measured: np.ndarray | None, command: np.ndarray) -> float:
-    """max |measured - command| / |command| after the first step (relative)."""
+def internal_error(measured: np.ndarray | None, command: np.ndarray, t: np.ndarray) -> float:
+    """max |measured - command| / |command| once the regulation has settled (t >= SETTLE)."""
     if measured is None:
         return float("nan")
-    return float(np.abs(measured[1:] - command).max() / np.abs(command).max())
+    return float(np.abs(measured[t >= SETTLE] - command).max() / np.abs(command).max())
 
 
 def run_one(
@@ -88,7 +89,7 @@ def row(
 ) -> dict:
     box = scenario.object_block(model)
     out: dict[str, Any] = {"law": name, "plant": plant, **log.metrics(), "seconds": round(seconds, 1)}
-    out["internal_wrench_error"] = internal_error(measured, np.asarray(scenario.INTERNAL))
+    out["internal_wrench_error"] = internal_error(measured, np.asarray(scenario.INTERNAL), log.t)
     if "pi_hat" in log.signals:
         out["object_mass_estimate_kg"] = float(log.pi_hat[-1, box.start])
     out["V_increase"] = float(np.diff(log.V).max())
@@ -103,7 +104,7 @@ COLUMNS = (
     ("max_orientation_error_deg", "max orientation error (deg)", "{:.4f}"),
     ("final_position_error_mm", "final position error (mm)", "{:.4f}"),
     ("max_joint_torque_Nm", "max joint torque (N m)", "{:.1f}"),
-    ("internal_wrench_error", "internal wrench error (rel.)", "{:.3f}"),
+    ("internal_wrench_error", "internal wrench error after 0.1 s (rel.)", "{:.3f}"),
     ("seconds", "run time (s)", "{}"),
 )
 

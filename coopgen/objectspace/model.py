@@ -15,7 +15,7 @@ grasps is an :class:`~coopgen.errors.EvaluationError`.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,6 +25,9 @@ from ..backends import Backend
 from ..contract import ARGS, FUNCTIONS
 from ..errors import EvaluationError, InputError
 from ..schema import SystemInfo
+
+if TYPE_CHECKING:
+    from .control import ObjectSpace
 
 CLOSURE_TOL = 1e-9  # m and rad: a grasp further than this from its tool frame is not held
 NEEDS_NO_ARMS = ("cell_pose_rate", "cell_internal_wrench", "cell_closure", "cell_arm_configurations")
@@ -198,6 +201,24 @@ class CellModel:
         tau, f = self._call_all("cell_distribute", x, xi, F, y, pi)
         rows = [6 if a.grasp.type == "rigid" else 3 for a in self.cell.arms]
         return self._split(tau.ravel()), [f.ravel()[: rows[0]], f.ravel()[rows[0] :]]
+
+    def controller_step(
+        self, ctrl: ObjectSpace, x: ArrayLike, xi: ArrayLike, x_des: ArrayLike, xi_des: ArrayLike,
+        xidot_des: ArrayLike, state: ArrayLike | None = None,
+    ) -> tuple[Array, ...]:  # fmt: skip
+        """One evaluation of an object-space controller at a state and reference sample, with its
+        state (pi_hat for the adaptive law): its C step on the C backend, its Python reference
+        otherwise. Returns the step's outputs (F first)."""
+        bound = ctrl.bind(self)
+        own = (
+            bound.initial_state() if state is None else as_vector(state, len(bound.initial_state()), "state")
+        )
+        if not self.backend.has(bound.step.name):
+            return bound.reference_step(self, x, xi, x_des, xi_des, xidot_des, own)
+        sizes = {"x": self.nx, "x_des": self.nx}
+        values = [x, xi, x_des, xi_des, xidot_des]
+        reference = [as_vector(v, sizes.get(k, self.n), k) for v, k in zip(values, bound.step.inputs)]
+        return tuple(self.backend.call_all(bound.step.name, *reference, *bound.step_inputs(own)))
 
     def internal_wrench(self, x: ArrayLike, wrenches: ArrayLike) -> Array:
         """The internal wrench (object axes) of grasp wrenches (both grasps', stacked)."""

@@ -32,7 +32,10 @@ are the first arm's joints and its rules (identical TOML arms with yaw-only base
 close by point contacts with three joints) are those of that reduction; a cell's coordinates are
 the object's pose and postures, its arms are real robots read from their URDFs with chains, seeds
 and posture joints, and its grasps have full poses. The tables it shares (``object``, ``grasps``,
-the base poses) are read the same way.
+the base poses) are read the same way. The paper's own layout stays a cooperative description: its
+object only translates, a restriction the paper states and no grasp imposes (two point contacts
+leave the spin about their line free, which a cell refuses); notebook 6 shows that the object-space
+model with the paper's arms and grasps is that system's X, C_r and G_r in other coordinates.
 
 What this module decides from the file alone: the fields, two arms with one grasp each, and the
 count of the closed chain's motion: each arm's joints minus its grasp's equations (6 rigid, 3

@@ -16,10 +16,13 @@ from typing import Any
 import casadi as ca
 
 from coopgen.contract import ARGS, CELL_FUNCTIONS, FunctionSpec
+from coopgen.control import CONTROLLERS, Controller
+from coopgen.objectspace.control import object_step, step_table
 
 from ...derive.object_functions import CellSymbols, cell_outputs
 from ...derive.object_ik import arm_joints
 from ...derive.system import DerivedSystem
+from .cell_controllers import controller_kernels
 from .kernels import Kernel, casadi_kernel
 from .printer import c_double, ops_summary, wrap_declaration
 from .render import FOLDER, c_prefix, c_signature, environment
@@ -27,7 +30,7 @@ from .render import FOLDER, c_prefix, c_signature, environment
 CLOSURE_TOL = 1e-9  # m and rad: a grasp this far from its tool frame is not held
 
 
-def _kernel(name: str, inputs: list[tuple[str, ca.SX]], outputs: list[tuple[str, ca.SX]]) -> Kernel:
+def cell_kernel(name: str, inputs: list[tuple[str, ca.SX]], outputs: list[tuple[str, ca.SX]]) -> Kernel:
     k = casadi_kernel(name, inputs, outputs)
     params = [f"const double *{a}" for a, _ in inputs] + [f"double *{a}" for a, _ in outputs]
     k.signature_text = wrap_declaration(f"static void kernel_{name}", params)
@@ -47,7 +50,7 @@ def cell_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
     outputs = cell_outputs(cell, s, qs)
     symbols = s.inputs()
     kernels = {
-        "ik": _kernel(
+        "ik": cell_kernel(
             "ik", [("x", s.x)], [("q_arms", ca.vertcat(*arm_joints(cell.arms, s.x, cell.x_nominal)))]
         )
     }
@@ -56,8 +59,37 @@ def cell_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
             continue  # the ik kernel itself
         ins = [(a, symbols[a]) for a in spec.inputs] + [("q_arms", q_arms)]
         outs = [(o, outputs[spec.name][o]) for o in spec.outputs]
-        kernels[spec.name] = _kernel(spec.name, ins, outs)
+        kernels[spec.name] = cell_kernel(spec.name, ins, outs)
+    for name, (kernel, _) in controller_kernels(cell, q_arms, qs, cell_kernel).items():
+        kernels[name] = kernel
     return kernels
+
+
+def _controller(prefix: str, law: type[Controller], kernels: dict[str, Kernel]) -> dict[str, Any]:
+    spec, table = object_step(law), step_table(law)
+    args = []
+    for position, arg in enumerate(spec.args(table), start=1):
+        args.append(
+            {
+                "name": arg.name,
+                "position": position,
+                "length": arg.c_length(),
+                "unit": arg.unit,
+                "doc": arg.doc,
+                "output": arg.name in spec.outputs,
+                "flag": arg.flag,
+                "nullable": arg.nullable,
+                "fill": "-HUGE_VAL" if arg.name.endswith("_lo") else "HUGE_VAL",
+            }
+        )
+    return {
+        "name": spec.name,
+        "signature": c_signature(prefix, spec, table),
+        "summary": spec.summary,
+        "args": args,
+        "kernel": spec.name,
+        "ops": ops_summary(kernels[spec.name].ops),
+    }
 
 
 def _function(prefix: str, spec: FunctionSpec, kernels: dict[str, Kernel]) -> dict[str, Any]:
@@ -94,6 +126,7 @@ def cell_context(sys: DerivedSystem) -> dict[str, Any]:
     prefix = c_prefix(sys.name)
     kernels = cell_kernels(sys)
     functions = [_function(prefix, spec, kernels) for spec in CELL_FUNCTIONS]
+    controllers = [_controller(prefix, law, kernels) for law in CONTROLLERS.values()]
     param_sets = [{"name": k, "numbers": [c_double(x) for x in v]} for k, v in sys.param_sets.items()]
     return {
         "system": sys.name,
@@ -113,6 +146,7 @@ def cell_context(sys: DerivedSystem) -> dict[str, Any]:
         "x_nominal": [c_double(v) for v in cell.x_nominal],
         "kernels": list(kernels.values()),
         "functions": functions,
+        "controllers": controllers,
         "gravity": c_double(sys.gravity),
         "closure_tol": c_double(CLOSURE_TOL),
     }
