@@ -50,14 +50,18 @@ docs: setup-test
 	$(PY) -m coopgen_derive.notebooks.build --out build/docs
 
 # Per-call time of H, forward dynamics and Y: generated C (C loop, ctypes), CasADi, Pinocchio, lambdify;
-# then the fast path: a whole run in C against a MuJoCo-stepped loop, Model.Y against Pinocchio from
-# Python, stacked against looped calls, sweep runs per second, reproduce's wall clock.
+# the recursive forms' C against Pinocchio's C++ on the Panda, the UR5 and the paper arm; then the
+# fast path: a whole run in C against a MuJoCo-stepped loop, Model.Y against Pinocchio from Python,
+# stacked against looped calls, sweep runs per second, reproduce's wall clock.
 # `make bench-run BENCH_FLAGS=--quick` (no set-up) is what the tests run.
 bench: setup-test
 	$(MAKE) bench-run
+	$(PY) bench/bench_recursive.py --robot ur5
+	$(PY) bench/bench_recursive.py --robot paper-arm
 
 bench-run:
 	$(PY) bench/bench_dynamics.py $(BENCH_FLAGS)
+	$(PY) bench/bench_recursive.py $(BENCH_FLAGS)
 	$(PY) bench/bench_fastpath.py $(BENCH_FLAGS)
 
 clean:

@@ -155,7 +155,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--robot", default="panda")
     parser.add_argument("--seconds", type=float, default=0.3)
+    parser.add_argument("--quick", action="store_true", help="the paper arm, 0.01 s per figure (the tests)")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.robot, args.seconds = "paper-arm", 0.01
     desc, model = arm(args.robot)
     t0 = time.perf_counter()
     forms = recursive_forms(desc)

@@ -11,6 +11,14 @@ from __future__ import annotations
 NOT_FINITE = "the result is not finite"
 NOT_POSITIVE_DEFINITE = "H(q) is not positive definite for these parameters (no physical body has them)"
 NO_CLOSURE = "q is outside the closed chain's workspace (a following arm cannot keep its contact)"
+CELL_NO_CLOSURE = "x is out of the cell's reach: a grasp does not close (the arms' inverse kinematics)"
+
+# A cell's coordinates are its object's pose, not joints: the joint-space closed loop, its scenario
+# files and its default paths do not apply to it.
+CELL_REFUSAL = (
+    "{name!r} is a cell (its coordinates are the object's pose): it runs in object space, "
+    "coopgen.objectspace.simulate.simulate_cell or `coopgen demo two-arms --system {name}`"
+)
 
 
 class InputError(ValueError):

@@ -18,7 +18,7 @@ MAX_POINTS = 4000  # per curve: a 3 s run at dt = 1e-4 drawn every 0.75 ms looks
 STYLES = {"adaptive": "-", "robust": "--", "computed_torque": ":"}
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
     try:
         import matplotlib
     except ImportError:
@@ -35,7 +35,7 @@ def _every(log: SimulationLog) -> slice:
 
 def error_figure(logs: dict[str, SimulationLog], joint: int, title: str, path: str | Path) -> Path:
     """Tracking error e_j = q_d,j - q_j (degrees) of every controller in ``logs`` on one axes."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 3.8), dpi=120)
     for kind, log in logs.items():
         k = _every(log)
@@ -71,7 +71,7 @@ def parameter_figure(
 ) -> Path:
     """A parameter-sized signal of a run (the adaptive law's pi_hat by default), one panel per
     parameter, with the true value and a bound where the model has those parameter sets."""
-    plt = _pyplot()
+    plt = pyplot()
     values = log.signals[signal]
     p = values.shape[1]
     cols = 4
@@ -106,7 +106,7 @@ def parameter_figure(
 
 def lyapunov_figure(logs: dict[str, SimulationLog], title: str, path: str | Path) -> Path:
     """V(t) of each controller, one panel each (their V differ by the parameter term)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(logs), figsize=(5.2 * len(logs), 3.6), dpi=110)
     for ax, (kind, log) in zip(np.atleast_1d(axes), logs.items()):
         k = _every(log)
@@ -127,7 +127,7 @@ def sweep_figure(rows: list[dict[str, Any]], controllers: tuple[str, ...], n: in
     """A sweep's error distribution: for each joint (columns) the RMS and the largest |e| (rows,
     degrees) of the completed runs, one box per controller; the title counts the runs that did not
     complete."""
-    plt = _pyplot()
+    plt = pyplot()
     figures = (("rms_error_deg", "RMS error (deg)"), ("max_abs_error_deg", "max |e| (deg)"))
     fig, axes = plt.subplots(len(figures), n, figsize=(3.2 * n, 5.6), dpi=120, squeeze=False)
     done = [r for r in rows if r["status"] == "complete"]

@@ -133,6 +133,21 @@ CASES: list[Case] = [
         ("derive", "TMP/a-file", "--out", "TMP/out"),
         "TMP/a-file: not valid TOML",
     ),
+    Case(
+        "demo-unknown-cell",
+        ("demo", "two-arms", "--out", "TMP/demo", "--system", "two-kukas"),
+        "system 'two-kukas': no shipped cell description two-kukas.toml",
+    ),
+    Case(
+        "demo-out-is-a-file",
+        ("demo", "two-arms", "--out", "TMP/a-file"),
+        "argument --out: TMP/a-file exists and is not a folder",
+    ),
+    Case(
+        "demo-duration-zero",
+        ("demo", "two-arms", "--out", "TMP/demo", "--duration", "0"),
+        "argument --duration: expected a positive finite number, got '0'",
+    ),
     Case("info-unknown-system", ("info", "no-such-system"), "system 'no-such-system': not found"),
     Case("info-no-system", ("info",), "the following arguments are required: system"),
     Case("unknown-command", ("frobnicate",), "argument command: invalid choice: 'frobnicate'"),

@@ -27,6 +27,7 @@ def test_make_bench_runs_in_quick_mode(tmp_path):
     )  # fmt: skip
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert "| C, ctypes |" in run.stdout and "goals (reported, not asserted):" in run.stdout
+    assert "Y / floor = " in run.stdout  # bench_recursive.py: the kernels ran and matched Pinocchio
     again = subprocess.run(
         [sys.executable, "bench/bench_fastpath.py", "--quick", "--json", str(figures)],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=900,

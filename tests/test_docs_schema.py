@@ -7,7 +7,7 @@ import dataclasses
 import re
 
 from conftest import ROOT
-from coopgen_derive.describe import schema
+from coopgen_derive.describe import cell, schema
 from coopgen_derive.describe.urdf_reference import REFERENCE_KEYS
 
 from coopgen import schema as model_schema
@@ -46,6 +46,12 @@ def test_every_cooperative_and_reference_key_is_documented() -> None:
         assert f"`{key}`" in ref or f"`{key}`, " in ref, key
 
 
+def test_every_cell_key_is_documented() -> None:
+    text = _documented(_section("Two real arms carrying one object"))
+    keys = {*cell.CELL_KEYS, *cell.CELL_ARM_KEYS, *cell.CELL_OBJECT_KEYS, *cell.CELL_GRASP_KEYS}
+    assert keys - text == set(), f"undocumented cell keys: {sorted(keys - text)}"
+
+
 def test_every_model_json_field_is_documented() -> None:
     text = _section("What a system folder holds")
     fields = {f.name for f in dataclasses.fields(model_schema.SystemInfo)}
@@ -54,6 +60,10 @@ def test_every_model_json_field_is_documented() -> None:
         model_schema.CInfo,
         model_schema.BaseParameterInfo,
         model_schema.CooperativeInfo,
+        model_schema.CellInfo,
+        model_schema.CellArmInfo,
+        model_schema.CellGraspInfo,
+        model_schema.CellObjectInfo,
     ):
         fields |= {f.name for f in dataclasses.fields(cls)}
     missing = sorted(f for f in fields if f"`{f}`" not in text)

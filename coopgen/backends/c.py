@@ -15,7 +15,14 @@ import numpy as np
 
 from ..contract import ARGS, FUNCTIONS, RUN_DIMS, Arg, FunctionSpec, run_sizes
 from ..control import CONTROLLERS
-from ..errors import NO_CLOSURE, NOT_FINITE, NOT_POSITIVE_DEFINITE, EvaluationError, InputError
+from ..errors import (
+    CELL_NO_CLOSURE,
+    NO_CLOSURE,
+    NOT_FINITE,
+    NOT_POSITIVE_DEFINITE,
+    EvaluationError,
+    InputError,
+)
 from ..schema import SystemInfo
 from .c_extension import build_extension
 from .c_library import CompilerError, build_library, cache_root
@@ -33,6 +40,13 @@ __all__ = ["C_ERRORS", "CBackend", "c_functions", "cache_root"]
 def c_functions(info: SystemInfo) -> dict[str, tuple[FunctionSpec, dict[str, Arg]]]:
     """The functions a system's C carries, each with its argument table."""
     out = {name: (spec, ARGS) for name, spec in FUNCTIONS.items() if spec.in_c and name in info.functions}
+    if info.kind == "cell":  # its own functions (coopgen.contract, kind "cell") and the laws in object space
+        from ..objectspace.control import object_step, step_table
+
+        for ctrl in CONTROLLERS.values():
+            spec = object_step(ctrl)
+            out[spec.name] = (spec, step_table(ctrl))
+        return out
     for ctrl in CONTROLLERS.values():
         out[ctrl.step.name] = (ctrl.step, ARGS | ctrl.step_args)
         out[ctrl.simulation.name] = (ctrl.simulation, ctrl.simulation_args)
@@ -47,6 +61,8 @@ def is_run(spec: FunctionSpec, table: dict[str, Arg]) -> bool:
 def argument_error(spec: FunctionSpec, args: list[Arg], code: int) -> ValueError:
     """The error of a C function's return code."""
     name = spec.name
+    if code == ERR_NO_CLOSURE and "cell" in spec.kinds:  # a cell's coordinates are x, not q
+        return EvaluationError(f"{name}: {CELL_NO_CLOSURE} (C error {code})", CELL_NO_CLOSURE)
     if code in C_ERRORS:
         return EvaluationError(f"{name}: {C_ERRORS[code]} (C error {code})", C_ERRORS[code])
     k = -code

@@ -17,9 +17,9 @@ import traceback
 from typing import NoReturn
 
 from .. import __version__
-from . import derive, import_urdf, info, reproduce, simulate, sweep
+from . import demo, derive, import_urdf, info, reproduce, simulate, sweep
 
-COMMANDS = (info, derive, import_urdf, simulate, reproduce, sweep)
+COMMANDS = (info, derive, import_urdf, simulate, reproduce, sweep, demo)
 EXIT_USAGE = 2  # bad input: the message names the field and the value
 EXIT_INTERNAL = 1  # a fault of coopgen: the message names the traceback file
 EXIT_INTERRUPTED = 130  # Ctrl-C

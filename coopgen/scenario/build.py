@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..control import CONTROLLERS, Controller, resolve_parameters
+from ..errors import CELL_REFUSAL
 from ..sim import Disturbances
 from ..tasks.joint_paths import JointPath, joint_path_reference
 from ..tasks.paths import LinePath, QuinticTimeLaw, SemicirclePath, ToolPath, WaypointPath
@@ -29,9 +30,13 @@ def load_system(sc: Scenario, backend: str = "casadi") -> Model:
     from ..model import load_model
 
     try:
-        return load_model(sc.system_reference(), backend=backend)
+        model = load_model(sc.system_reference(), backend=backend)
     except ValueError as exc:
         raise ScenarioError(f"{sc.source}: field 'system' = {sc.data['system']!r}: {exc}") from None
+    if model.kind == "cell":
+        why = CELL_REFUSAL.format(name=model.name)
+        raise ScenarioError(f"{sc.source}: field 'system' = {sc.data['system']!r}: {why}")
+    return model
 
 
 def controller(sc: Scenario, model: Model, kind: str | None = None) -> Controller:

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..errors import CELL_REFUSAL, InputError
 from ..paper.scenario import DT, DURATION, EPS, KPI, PAPER_P1, PAPER_P2, PAPER_T, gains
 from . import start
 from .gains import SPREAD, default_gains
@@ -44,12 +45,19 @@ def is_paper_system(model: Model) -> bool:
 def default_scenario(model: Model, path: str | None = None) -> Scenario:
     """The system's default scenario (see the module docstring); ``path`` ("line" or
     "semicircle") picks the paper's case for a paper system."""
+    refuse_cell(model)
     own = model.folder / FILE
     if own.is_file() and path is None:
         return Scenario.load(own)
     if is_paper_system(model):
         return paper_scenario(model, path or "line")
     return derived_scenario(model)
+
+
+def refuse_cell(model: Model) -> None:
+    """A cell has no joint-space scenario: its paths are the object's poses."""
+    if model.kind == "cell":
+        raise InputError(f"system {CELL_REFUSAL.format(name=model.name)}")
 
 
 def paper_scenario(model: Model, path: str = "line") -> Scenario:
@@ -104,6 +112,7 @@ def derived_scenario(model: Model, system: str | None = None) -> Scenario:
 
 def write_default_scenario(model: Model) -> Scenario:
     """Compute the defaults and write them into the system's folder as ``scenario.toml``."""
+    refuse_cell(model)
     sc = derived_scenario(model, system=".")
     sc.folder = model.folder.resolve()
     sc.save(model.folder / FILE)

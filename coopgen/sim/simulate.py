@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 from .. import cooperative
 from ..arrays import as_scalar, as_vector, show
 from ..control import Controller
-from ..errors import InputError
+from ..errors import CELL_REFUSAL, InputError
 from ..model import Model
 from ..tasks.joint_paths import JointPath, joint_path_reference
 from ..tasks.limits import check_joint_limits
@@ -184,6 +184,8 @@ def simulate(
     |e_i| exceeds ``error_bound`` rad."""
     if not isinstance(engine, str) or (engine not in ENGINES and engine != "auto"):
         raise InputError(f"engine {show(engine)}: expected one of auto, {', '.join(ENGINES)}")
+    if getattr(model, "kind", None) == "cell":
+        raise InputError(f"model: {CELL_REFUSAL.format(name=getattr(model, 'name', '?'))}")
     if not isinstance(model, Model):
         raise InputError(f"model: expected a coopgen Model (coopgen.load_model), got {show(model)}")
     bound = _error_bound(error_bound)

@@ -29,6 +29,7 @@ from .fields import (
     FieldReader,
     Parameterization,
     exact_number,
+    grasp_entries,
     is_number,
     quantity_entries,
     read_inertia,
@@ -272,27 +273,10 @@ def _object(r: FieldReader, data: dict) -> ObjectSpec:
 
 
 def _grasps(r: FieldReader, data: dict, arms: list[ArmPlacement]) -> list[Grasp]:
-    raw = r.tables(data, "grasps", "grasps", MAX_ARMS)
     names = [a.name for a in arms]
     by_arm: dict[int, Grasp] = {}
-    for i, entry in enumerate(raw):
-        where = f"grasps[{i}]"
-        r.keys(entry, where, GRASP_KEYS)
-        arm = r.get(entry, "arm", f"{where}.arm")
-        if arm not in names:
-            raise r.fail(f"{where}.arm", arm, f"no such arm (arms are {names})")
-        k = names.index(arm)
-        if k in by_arm:
-            raise r.fail(f"{where}.arm", arm, "this arm already has a grasp")
-        kind = r.get(entry, "type", f"{where}.type")
-        if not isinstance(kind, str) or kind not in GRASP_KINDS:
-            raise r.fail(f"{where}.type", kind, f"expected one of {sorted(GRASP_KINDS)}")
+    for where, entry, k, kind in grasp_entries(r, data, names, GRASP_KEYS, GRASP_KINDS, MAX_ARMS):
         by_arm[k] = Grasp(arm=k, kind=kind, at=sp.Matrix(r.vec3(entry, "at", f"{where}.at")))
-    free = [names[k] for k in range(len(arms)) if k not in by_arm]
-    if free:
-        raise r.fail(
-            "grasps", [g.get("arm") for g in raw], f"arm {free[0]!r} holds nothing: every arm needs a grasp"
-        )
     return [by_arm[k] for k in range(len(arms))]
 
 

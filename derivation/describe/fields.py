@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -332,3 +333,32 @@ def read_param_sets(r: FieldReader, raw: Any, n_params: int) -> dict[str, list[f
             raise r.fail(where, vec, f"out of range: expected |entry| <= {MAX_PARAMETER_VALUE:g}")
         sets[key] = [float(x) for x in vec]
     return sets
+
+
+def grasp_entries(
+    r: FieldReader, data: dict, names: list[str], keys: tuple[str, ...], kinds: Any, most: int
+) -> Iterator[tuple[str, dict, int, str]]:
+    """Each ``[[grasps]]`` entry as (its field path, the entry, its arm's index, its type); an
+    unknown arm, an arm's second grasp and an unknown type are refused, and so, at the end, is an
+    arm that holds nothing."""
+    raw = r.tables(data, "grasps", "grasps", most)
+    taken: set[int] = set()
+    for i, entry in enumerate(raw):
+        where = f"grasps[{i}]"
+        r.keys(entry, where, keys)
+        arm = r.get(entry, "arm", f"{where}.arm")
+        if arm not in names:
+            raise r.fail(f"{where}.arm", arm, f"no such arm (arms are {names})")
+        k = names.index(arm)
+        if k in taken:
+            raise r.fail(f"{where}.arm", arm, "this arm already has a grasp")
+        kind = r.get(entry, "type", f"{where}.type")
+        if not isinstance(kind, str) or kind not in kinds:
+            raise r.fail(f"{where}.type", kind, f"expected one of {sorted(kinds)}")
+        taken.add(k)
+        yield where, entry, k, kind
+    free = [name for k, name in enumerate(names) if k not in taken]
+    if free:
+        raise r.fail(
+            "grasps", [g.get("arm") for g in raw], f"arm {free[0]!r} holds nothing: every arm needs a grasp"
+        )
