@@ -226,13 +226,27 @@ class Model:
             return np.zeros((0, *shape))
         if self._closure_checked and spec.inputs[0] == "q" and name in _CLOSED_CHAIN:
             cooperative.check_closure_rows(self, values[0] if stacked[0] else values[0][None, :])
-        out = self.backend.call_stacked(name, rows, values, stacked)
-        finite = np.isfinite(out.reshape(rows, -1)).all(axis=1)
-        if not finite.all():
-            k = int(np.argmin(finite))
-            where = _describe(spec.inputs, row_of(values, stacked, k))
-            raise EvaluationError(f"{name}: the result is not finite at row {k}: {where}")
+        try:
+            out = self.backend.call_stacked(name, rows, values, stacked)
+        except EvaluationError as exc:  # a C code for some row: that row's own message, as below
+            self._raise_first_failing_row(name, values, stacked, rows)
+            raise exc
+        if not np.isfinite(out).all():
+            self._raise_first_failing_row(name, values, stacked, rows)
+            raise EvaluationError(f"{name}: {NOT_FINITE} in a stacked result")  # no row fails alone
         return out
+
+    def _raise_first_failing_row(
+        self, name: str, values: list[Array], stacked: list[bool], rows: int
+    ) -> None:
+        """The error of the first row that fails as a single call, prefixed with its index: the
+        same words on both backends and for a single call (the checks that name the reason run
+        only on this path, after the stacked call failed)."""
+        for k in range(rows):
+            try:
+                self._checked_call(name, tuple(row_of(values, stacked, k)))
+            except EvaluationError as exc:
+                raise EvaluationError(f"row {k}: {exc}", exc.reason) from None
 
     # --- dynamics ----------------------------------------------------------------------------
     def H(self, q: ArrayLike, pi: ArrayLike | None = None) -> Array:

@@ -17,7 +17,7 @@ from conftest import GENERATED
 
 import coopgen
 from coopgen.contract import ARGS, FUNCTIONS
-from coopgen.errors import EvaluationError, InputError
+from coopgen.errors import NOT_POSITIVE_DEFINITE, EvaluationError, InputError
 
 SYSTEMS = sorted(json.loads((GENERATED / "index.json").read_text()))
 ROWS = 64
@@ -108,6 +108,26 @@ def test_a_bad_row_is_named(models, backend):
     pis[2] = 0.0  # no mass: H = 0 is not positive definite
     with pytest.raises(EvaluationError, match="row 2"):
         model.forward_dynamics(q, np.zeros((5, model.n)), np.zeros(model.n), pis)
+
+
+def test_a_failing_row_has_its_single_calls_message_on_both_backends():
+    """A stack whose row k fails says "row k: " and then what the single call of row k says: the
+    reason (here an H that is not positive definite, which CasADi's map only shows as NaN) and the
+    values, the same words on both backends."""
+    models = {b: coopgen.load_model("paper-arm", backend=b) for b in ("casadi", "c")}
+    pi = models["casadi"].param_sets["nominal"] * np.array([1, 1, 1, 1.5, 0.5, 1, 1, 1])
+    q, qd, tau = np.zeros(3), np.zeros(3), np.zeros((3, 3))
+    said = []
+    for backend in ("casadi", "c"):
+        model = models[backend]
+        with pytest.raises(EvaluationError) as single:
+            model.forward_dynamics(q, qd, tau[0], pi)
+        with pytest.raises(EvaluationError) as stacked:
+            model.forward_dynamics(q, qd, tau, pi)
+        assert str(stacked.value) == f"row 0: {single.value}"
+        assert stacked.value.reason == NOT_POSITIVE_DEFINITE
+        said.append(str(stacked.value))
+    assert said[0] == said[1]
 
 
 def test_a_stacked_configuration_outside_the_closed_chain_is_named():

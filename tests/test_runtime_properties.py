@@ -102,6 +102,17 @@ def _huge(args: tuple) -> bool:
     return False
 
 
+def magnitude(x: Any) -> float:
+    """The largest finite |entry| of ``x`` up to HUGE (beyond it the comparison is skipped), 0
+    when it holds none or is not numbers."""
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        return 0.0
+    finite = np.abs(arr[np.isfinite(arr)])
+    return min(float(finite.max()), HUGE) if finite.size else 0.0
+
+
 def _not_numbers(x: Any) -> bool:
     """Whether ``x`` holds anything but real numbers (a string, a bool, None, a complex, ...)."""
     if isinstance(x, np.ndarray):
@@ -113,9 +124,12 @@ def _not_numbers(x: Any) -> bool:
     return isinstance(x, int) and abs(x) > 2**63  # beyond a machine integer: numpy makes it an object
 
 
-def both_backends(system: str, name: str, *args: Any, checked: tuple = (), **kwargs: Any) -> None:
+def both_backends(
+    system: str, name: str, *args: Any, checked: tuple = (), terms: float = 1.0, **kwargs: Any
+) -> None:
     """``name(*args)`` on both backends; ``checked``: the arguments that must be real numbers (the
-    others, such as a controller or a flag, are not inspected)."""
+    others, such as a controller or a flag, are not inspected); ``terms``: the size of the largest
+    term summed into a result, which bounds the round-off of a result that cancels to near zero."""
     results = [outcome(lambda m: getattr(m, name)(*args, **kwargs), MODELS[(system, b)]) for b in BACKENDS]
     refused = [isinstance(r, Exception) for r in results]
     if any(_not_numbers(a) for a in (checked or args) if a is not None):
@@ -127,7 +141,7 @@ def both_backends(system: str, name: str, *args: Any, checked: tuple = (), **kwa
         assert type(results[0]) is type(results[1]) and str(results[0]) == str(results[1])
         return
     for a, b in zip(*results):
-        scale = max(1.0, float(np.max(np.abs(a))))
+        scale = max(1.0, float(np.max(np.abs(a))), terms)
         assert a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-9 * scale), name
 
 
@@ -160,7 +174,12 @@ def test_regressor(q, qd, v, a) -> None:
     name=st.sampled_from(["inverse_dynamics", "forward_dynamics"]),
 )  # fmt: skip
 def test_inverse_and_forward_dynamics(q, qd, x, pi, name) -> None:
-    both_backends("paper-arm", name, q, qd, x, pi)
+    # The two backends sum in different orders: pi q'q' terms of 1e7 that cancel to 0 leave 1e-9.
+    speed, force = magnitude(qd), magnitude(x)
+    terms = magnitude(ARM.param_sets["nominal"] if pi is None else pi) * (speed**2 + force + 10.0)
+    if name == "forward_dynamics":
+        terms = speed**2 + 10.0  # q'' = H^-1 (tau - C q' - G): the velocity products, H divided out
+    both_backends("paper-arm", name, q, qd, x, pi, terms=terms)
 
 
 @QUICK

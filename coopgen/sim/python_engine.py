@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import cooperative
 from ..control import NUMPY
-from ..errors import NO_CLOSURE, EvaluationError
+from ..errors import NO_CLOSURE, NOT_FINITE, EvaluationError
 from .casadi_engine import CHUNK, Found, signal_sizes
 from .log import Array, Stop
 from .setup import RunSetup, applied_torque, friction_torque
@@ -59,6 +59,8 @@ def run_python(
             tau, rate = held
         applied = applied_torque(s, NUMPY, tau)
         torque = applied + friction_torque(s, NUMPY, applied, qd) + d[j]
+        if not np.all(np.isfinite(torque)):  # the law overflowed (a huge state): the run diverged
+            raise EvaluationError(f"the torque is not finite: {torque.tolist()}", NOT_FINITE)
         qdd = m.forward_dynamics(q, qd, torque, s.plant_pi)
         return np.concatenate([qd, qdd] + ([rate] if nc else [])), tau
 
