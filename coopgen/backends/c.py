@@ -41,11 +41,13 @@ def c_functions(info: SystemInfo) -> dict[str, tuple[FunctionSpec, dict[str, Arg
     """The functions a system's C carries, each with its argument table."""
     out = {name: (spec, ARGS) for name, spec in FUNCTIONS.items() if spec.in_c and name in info.functions}
     if info.kind == "cell":  # its own functions (coopgen.contract, kind "cell") and the laws in object space
-        from ..objectspace.control import object_step, step_table
+        from ..objectspace.control import object_simulation, object_step, step_table
 
         for ctrl in CONTROLLERS.values():
             spec = object_step(ctrl)
             out[spec.name] = (spec, step_table(ctrl))
+            run, table = object_simulation(ctrl)
+            out[run.name] = (run, table)
         return out
     for ctrl in CONTROLLERS.values():
         out[ctrl.step.name] = (ctrl.step, ARGS | ctrl.step_args)

@@ -28,6 +28,7 @@ Lambda K_D must be one number c, which binding checks.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -35,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..arrays import as_vector
-from ..contract import ARGS, Arg, FunctionSpec
+from ..contract import ARGS, RUN_ARGS, Arg, FunctionSpec
 from ..control import NUMPY, Controller, ControlOutput
 from ..errors import InputError
 from .geometry import orientation_energy, orientation_error, orientation_error_rate, quaternion_matrix
@@ -87,6 +88,53 @@ def object_step(law: type[Controller]) -> FunctionSpec:
 def step_table(law: type[Controller]) -> dict[str, Arg]:
     """Every argument of ``object_step(law)``."""
     return ARGS | law.step_args | STEP_ARGS
+
+
+RUN_ONLY = {
+    a.name: a
+    for a in (
+        Arg("x0", ("nx",), "m; 1; rad", "configuration at t = 0 (object position, quaternion, postures)"),
+        Arg("xi0", ("n",), "m/s; rad/s", "object twist (world axes) and posture rates at t = 0"),
+        Arg("ref_x", ("grid", "nx"), "m; 1; rad", "x_des at t_j = j dt / 2, j = 0 .. 2 steps"),
+        Arg("ref_xi", ("grid", "n"), "m/s; rad/s", "xi_des at the same times"),
+        Arg("ref_xidot", ("grid", "n"), "m/s^2; rad/s^2", "xidot_des at the same times"),
+        Arg("sampled", (), "", "1: the law once per step, held over it (a controller at 1/dt Hz); "
+            "0: the law at every RK4 stage", flag=True),
+        Arg("log_x", ("rows", "nx"), "m; 1; rad", "x at the logged steps"),
+        Arg("log_xi", ("rows", "n"), "m/s; rad/s", "xi at the logged steps"),
+        Arg("log_F", ("rows", "n"), "N; N m", "the law's F applied from each logged step"),
+    )
+}  # fmt: skip
+RUN_INPUTS = ("ref_x", "ref_xi", "ref_xidot", "plant_pi", "dt", "steps", "decimation", "sampled")
+
+
+def object_simulation(law: type[Controller]) -> tuple[FunctionSpec, dict[str, Arg]]:
+    """The whole-run simulator of ``law`` in a cell's object space, ``<prefix>_object_simulate_<law>``,
+    and its argument table: RK4 of the cell's model under the law (``coopgen.objectspace.simulate``),
+    the quaternion scaled back to unit length and the law's state projected after each step."""
+    step = object_step(law)
+    table = step_table(law) | RUN_ARGS | RUN_ONLY
+    own = step.inputs[len(REFERENCE_INPUTS) :]
+    logged = ([law.state] if law.state is not None else []) + list(law.signals)
+    logs = []
+    for sig in logged:
+        if sig is law.state:
+            arg = table[sig.name]
+            table[sig.name] = dataclasses.replace(arg, doc=f"{arg.doc}, at t = 0")
+        unit = table[sig.name].unit if sig.name in table else ""
+        log = Arg(f"log_{sig.name}", ("rows", sig.size), unit, f"{sig.label} at the logged steps")
+        table[log.name] = log
+        logs.append(log.name)
+    spec = FunctionSpec(
+        f"object_simulate_{law.name}",
+        f"object_simulate_{law.name}",
+        ("x0", "xi0", *own, *RUN_INPUTS),
+        ("log_x", "log_xi", "log_F", "log_V", *logs, "stopped_at"),
+        f"A whole run of the {law.title} law in object space: RK4 of the cell's model (the plant, "
+        "parameters plant_pi) under the law, logged at every decimation-th step.",
+        kinds=("cell",),
+    )
+    return spec, table
 
 
 @dataclass(frozen=True)

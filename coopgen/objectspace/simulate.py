@@ -4,10 +4,11 @@ plant's parameters, F from an :class:`~coopgen.objectspace.control.ObjectSpace` 
 each step the quaternion is scaled back to unit length (the flow keeps its length; RK4 does to
 O(dt^5)) and the controller's state is projected as the law says.
 
-One RK4 step is one CasADi graph of the saved Functions (the controller's regressor, the forward
-dynamics, the pose rate), evaluated for chunks of steps with ``mapaccum``. Every arm's joints and
-torques follow from the logged states: the wrench split of ``CellModel.distribute`` with the
-commanded internal wrench.
+Two engines run the same loop: the cell's whole-run C (``<prefix>_object_simulate_<law>``, one
+call per run, on a model loaded with ``backend="c"``), and CasADi, where one RK4 step is one graph
+of the saved Functions (the controller's regressor, the forward dynamics, the pose rate),
+evaluated for chunks of steps with ``mapaccum``. Every arm's joints and torques follow from the
+logged states: the wrench split of ``CellModel.distribute`` with the commanded internal wrench.
 """
 
 from __future__ import annotations
@@ -21,11 +22,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..arrays import as_vector
+from ..backends.c import ERR_NO_CLOSURE
 from ..control import CASADI, NUMPY, resolve_parameters
 from ..errors import InputError
-from .control import ObjectSpace
+from .control import ObjectSpace, object_simulation
 from .geometry import quaternion_matrix
-from .reference import PosePath, object_reference
+from .reference import ObjectReference, PosePath, object_reference
 
 if TYPE_CHECKING:
     from .model import CellModel
@@ -148,15 +150,19 @@ def simulate_cell(
     x0: ArrayLike | None = None,
     progress: Callable[[float], None] | None = None,
     sampled: bool = False,
+    engine: str = "auto",
 ) -> CellLog:
     """Run ``controller`` on ``model`` (the plant: the model with parameters ``plant``) along
     ``path`` from rest on the reference (or from ``x0``), for ``duration`` s (default: the path's
     and one more second). The postures are held at the model's nominal ones. ``sampled``: the
     controller runs once per step and its output is held over the step (as on MuJoCo, or a
-    controller at 1/dt Hz); otherwise at every RK4 stage."""
+    controller at 1/dt Hz); otherwise at every RK4 stage. ``engine``: "c" (the cell's whole-run
+    C, ``<prefix>_object_simulate_<law>``, on a model loaded with ``backend="c"``), "casadi", or
+    "auto" (the C when it can)."""
     if not isinstance(controller, ObjectSpace):
         raise InputError("controller: expected a coopgen.objectspace.ObjectSpace(...) controller")
     ctrl = controller.bind(model)
+    chosen = cell_engine(model, ctrl, engine)
     plant_pi = resolve_parameters(model, plant, "plant")
     T = path.duration + 1.0 if duration is None else float(duration)
     steps = int(round(T / dt))
@@ -165,8 +171,74 @@ def simulate_cell(
     y = as_vector(internal, 6, "internal")
     grid = np.arange(2 * steps + 1) * (dt / 2)
     ref = object_reference(path, model.x_nominal[7:], grid)
+    start = ref.x[0] if x0 is None else as_vector(x0, model.nx, "x0").copy()
+    start[3:7] /= np.linalg.norm(start[3:7])  # both engines keep the quaternion at unit length
+    loop = c_loop if chosen == "c" else casadi_loop
+    run = loop(model, ctrl, plant_pi, dt, steps, ref, start, sampled, progress)
+    log = CellLog(
+        system=model.name,
+        controller=ctrl.name,
+        dt=dt,
+        t=grid[::2],
+        x_des=ref.x[::2],
+        xi_des=ref.xi[::2],
+        internal=np.tile(y, (steps + 1, 1)),
+        **run,
+    )
+    arm_quantities(model, log, ctrl)
+    return log
+
+
+ENGINES = ("auto", "c", "casadi")
+
+
+def cell_engine(model: CellModel, ctrl: ObjectSpace, engine: str) -> str:
+    """The engine that runs: "c" or "casadi" (``engine`` "auto" picks the C when it can)."""
+    if engine not in ENGINES:
+        raise InputError(f"engine: {engine!r} is not one of {', '.join(ENGINES)}")
+    spec, _ = object_simulation(type(ctrl.law_of))
+    why = ctrl.law_of.c_unsupported()
+    if why is None and not (model.backend.name == "c" and model.backend.has(spec.name)):
+        why = f"the model is loaded with backend {model.backend.name!r} (load it with backend='c')"
+    if engine == "c" and why is not None:
+        raise InputError(f"engine: 'c' cannot run {ctrl.name} on {model.name}: {why}")
+    return "casadi" if engine == "auto" and why is not None else ("c" if engine == "auto" else engine)
+
+
+def c_loop(
+    model: CellModel, ctrl: ObjectSpace, plant_pi: Array, dt: float, steps: int, ref: ObjectReference,
+    start: Array, sampled: bool, progress: Callable[[float], None] | None,
+) -> dict[str, Any]:  # fmt: skip
+    """The run in the cell's C: one call, logged at every step."""
+    spec, _ = object_simulation(type(ctrl.law_of))
+    own = ctrl.step_inputs(ctrl.initial_state())
+    code, outs = model.backend.run(  # type: ignore[attr-defined]
+        spec.name, start, np.zeros(model.n), *own, ref.x, ref.xi, ref.xidot, plant_pi, dt, steps, 1, sampled
+    )
+    if code != 0:
+        why = "left the cell's workspace" if code == ERR_NO_CLOSURE else "became non-finite"
+        raise FloatingPointError(
+            f"{model.name}/{ctrl.name}: the state {why} by t = {outs[-1] * dt:.3f} s (C error {code})"
+        )
+    if progress is not None:
+        progress(1.0)
+    found = dict(zip(spec.outputs, outs))
+    names = ([ctrl.state.name] if ctrl.state is not None else []) + [s.name for s in ctrl.signals]
+    return {
+        "x": found["log_x"],
+        "xi": found["log_xi"],
+        "F": found["log_F"],
+        "V": found["log_V"],
+        "signals": {name: found[f"log_{name}"] for name in names},
+    }
+
+
+def casadi_loop(
+    model: CellModel, ctrl: ObjectSpace, plant_pi: Array, dt: float, steps: int, ref: ObjectReference,
+    start: Array, sampled: bool, progress: Callable[[float], None] | None,
+) -> dict[str, Any]:  # fmt: skip
+    """The run as CasADi graphs: ``step_function`` folded over chunks of steps (``mapaccum``)."""
     R = np.hstack([ref.x, ref.xi, ref.xidot])
-    start = ref.x[0] if x0 is None else as_vector(x0, model.nx, "x0")
     z = np.concatenate([start, np.zeros(model.n), ctrl.initial_state()])
     step = step_function(model, ctrl, plant_pi, dt, sampled)
     rows = np.hstack([R[0:-1:2], R[1::2], R[2::2]])
@@ -203,29 +275,21 @@ def simulate_cell(
     }
     nx, n = model.nx, model.n
     if ctrl.state is not None:
-        signals[ctrl.state.name] = Z[:, nx + n :]
-    log = CellLog(
-        system=model.name,
-        controller=ctrl.name,
-        dt=dt,
-        t=grid[::2],
-        x=Z[:, :nx],
-        xi=Z[:, nx : nx + n],
-        x_des=ref.x[::2],
-        xi_des=ref.xi[::2],
-        F=np.vstack(F),
-        V=np.concatenate(V),
-        internal=np.tile(y, (len(Z), 1)),
-        signals=signals,
-    )
-    arm_quantities(model, log, ctrl)
-    return log
+        signals = {ctrl.state.name: Z[:, nx + n :], **signals}
+    x, xi = Z[:, :nx], Z[:, nx : nx + n]
+    return {"x": x, "xi": xi, "F": np.vstack(F), "V": np.concatenate(V), "signals": signals}
 
 
 def batch(model: CellModel, name: str, *columns: Array) -> list[Array]:
-    """Every output of a saved Function at the rows of its arguments (a row per state)."""
-    f = model.backend.casadi_function(name)
+    """Every output of a contract function at the rows of its arguments (a row per state; a 1-D
+    argument is the same at every row): a loop of C calls on the C backend, else the saved
+    Function's ``map``."""
     count = len(columns[0])
+    if model.backend.name == "c":
+        rows = [[c[k] if c.ndim == 2 else c for c in columns] for k in range(count)]
+        outs = [model.backend.call_all(name, *row) for row in rows]
+        return [np.array([np.ravel(o[i]) for o in outs]) for i in range(len(outs[0]))]
+    f = model.backend.casadi_function(name)
     args = [ca.DM(c.T) if c.ndim == 2 else ca.repmat(ca.DM(c), 1, count) for c in columns]
     return [np.asarray(o.full()).T for o in f.map(count).call(args)]
 

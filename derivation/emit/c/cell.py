@@ -1,5 +1,6 @@
 """A cell's standalone C99: ``<system>/c/`` holds ``<prefix>.h``, ``<prefix>.c``, an example, a
-Makefile and a README, rendered from ``templates/cell*.jinja``.
+Makefile and a README, rendered from ``templates/cell*.jinja``; the whole-run simulators' context
+is ``cell_run.py``.
 
 Every public function is one of the contract's cell functions (``coopgen.contract``, kind
 "cell"), with the same arguments. The inverse kinematics is one kernel (the arms' joints from x);
@@ -22,7 +23,8 @@ from coopgen.objectspace.control import object_step, step_table
 from ...derive.object_functions import CellSymbols, cell_outputs
 from ...derive.object_ik import arm_joints
 from ...derive.system import DerivedSystem
-from .cell_controllers import controller_kernels
+from .cell_controllers import controller_kernels, step_extras
+from .cell_run import length, simulators
 from .kernels import Kernel, casadi_kernel
 from .printer import CCode, c_double, ops_summary, wrap_declaration
 from .render import FOLDER, c_prefix, c_signature, environment, escape_context
@@ -88,6 +90,8 @@ def _controller(prefix: str, law: type[Controller], kernels: dict[str, Kernel]) 
         "summary": CCode(spec.summary),
         "args": args,
         "kernel": spec.name,
+        "extras": [{"name": name, "length": CCode(length(size))} for name, size in step_extras(law)],
+        "targets": [f"r_{o}" for o in spec.outputs] + [f"x_{name}" for name, _ in step_extras(law)],
         "ops": CCode(ops_summary(kernels[spec.name].ops)),
     }
 
@@ -147,6 +151,8 @@ def cell_context(sys: DerivedSystem) -> dict[str, Any]:
         "kernels": list(kernels.values()),
         "functions": functions,
         "controllers": controllers,
+        "simulators": simulators(prefix),
+        "max_gains": max(r["gains"] for r in simulators(prefix)),
         "gravity": CCode(c_double(sys.gravity)),
         "closure_tol": CCode(c_double(CLOSURE_TOL)),
     }
