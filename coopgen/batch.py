@@ -6,12 +6,13 @@ stacked are shared by every row) and returns the results stacked, (N, ...)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from .arrays import Array, as_vector, real_array
-from .errors import InputError
+from .errors import EvaluationError, InputError
 
 
 def as_input(x: Any, k: int, name: str) -> tuple[Array, bool]:
@@ -42,3 +43,19 @@ def stack_rows(names: tuple[str, ...], values: list[Array], stacked: list[bool])
 def row_of(values: list[Array], stacked: list[bool], k: int) -> list[Array]:
     """The arguments of row ``k``."""
     return [v[k] if s else v for v, s in zip(values, stacked)]
+
+
+def raise_first_failing_row(
+    single_call: Callable[[tuple[Array, ...]], object], values: list[Array], stacked: list[bool], rows: int
+) -> None:
+    """Raise the error of the first row whose single call ``single_call(row's arguments)`` fails,
+    as "row k: " and then exactly that call's message (and reason); return if every row passes.
+
+    A stacked call's own failure does not say why a row fails (CasADi's map shows an indefinite H
+    only as NaN, the C a bare code): calling the failing stack row by row, on the checked single
+    path, gives the same words on both backends as a single call of that row."""
+    for k in range(rows):
+        try:
+            single_call(tuple(row_of(values, stacked, k)))
+        except EvaluationError as exc:
+            raise EvaluationError(f"row {k}: {exc}", exc.reason) from None

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,7 @@ from . import cooperative
 from .arrays import Array, as_array, as_scalar, as_vector
 from .backends import Backend
 from .backends.casadi import CasadiBackend, system_sizes
-from .batch import as_input, row_of, stack_rows
+from .batch import as_input, raise_first_failing_row, row_of, stack_rows
 from .contract import ARGS, FUNCTIONS
 from .control import Controller
 from .errors import NOT_FINITE, NOT_POSITIVE_DEFINITE, EvaluationError, InputError
@@ -226,27 +227,16 @@ class Model:
             return np.zeros((0, *shape))
         if self._closure_checked and spec.inputs[0] == "q" and name in _CLOSED_CHAIN:
             cooperative.check_closure_rows(self, values[0] if stacked[0] else values[0][None, :])
+        single = partial(self._checked_call, name)  # the checks that name a reason: only on failure
         try:
             out = self.backend.call_stacked(name, rows, values, stacked)
         except EvaluationError as exc:  # a C code for some row: that row's own message, as below
-            self._raise_first_failing_row(name, values, stacked, rows)
+            raise_first_failing_row(single, values, stacked, rows)
             raise exc
         if not np.isfinite(out).all():
-            self._raise_first_failing_row(name, values, stacked, rows)
+            raise_first_failing_row(single, values, stacked, rows)
             raise EvaluationError(f"{name}: {NOT_FINITE} in a stacked result")  # no row fails alone
         return out
-
-    def _raise_first_failing_row(
-        self, name: str, values: list[Array], stacked: list[bool], rows: int
-    ) -> None:
-        """The error of the first row that fails as a single call, prefixed with its index: the
-        same words on both backends and for a single call (the checks that name the reason run
-        only on this path, after the stacked call failed)."""
-        for k in range(rows):
-            try:
-                self._checked_call(name, tuple(row_of(values, stacked, k)))
-            except EvaluationError as exc:
-                raise EvaluationError(f"row {k}: {exc}", exc.reason) from None
 
     # --- dynamics ----------------------------------------------------------------------------
     def H(self, q: ArrayLike, pi: ArrayLike | None = None) -> Array:
