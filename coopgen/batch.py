@@ -59,3 +59,5 @@ def raise_first_failing_row(
             single_call(tuple(row_of(values, stacked, k)))
         except EvaluationError as exc:
             raise EvaluationError(f"row {k}: {exc}", exc.reason) from None
+        except InputError as exc:  # a C code that refuses an argument of this row
+            raise InputError(f"row {k}: {exc}") from None

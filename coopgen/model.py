@@ -230,7 +230,7 @@ class Model:
         single = partial(self._checked_call, name)  # the checks that name a reason: only on failure
         try:
             out = self.backend.call_stacked(name, rows, values, stacked)
-        except EvaluationError as exc:  # a C code for some row: that row's own message, as below
+        except (EvaluationError, InputError) as exc:  # a C code for a row: that row's message
             raise_first_failing_row(single, values, stacked, rows)
             raise exc
         if not np.isfinite(out).all():

@@ -128,6 +128,10 @@ def test_a_failing_row_has_its_single_calls_message_on_both_backends():
         assert stacked.value.reason == NOT_POSITIVE_DEFINITE
         said.append(str(stacked.value))
     assert said[0] == said[1]
+    # the C backend's own stacked call raises the failing row's C error, unwrapped: Model alone says "row k"
+    with pytest.raises(EvaluationError, match=r"^forward_dynamics: H\(q\) is not positive definite") as raw:
+        models["c"].backend.call_stacked("forward_dynamics", 3, [q, qd, tau, pi], [False, False, True, False])
+    assert raw.value.reason == NOT_POSITIVE_DEFINITE
 
 
 def test_a_stacked_configuration_outside_the_closed_chain_is_named():

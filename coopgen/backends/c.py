@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ..batch import row_of
 from ..contract import ARGS, FUNCTIONS, RUN_DIMS, Arg, FunctionSpec, run_sizes
 from ..control import CONTROLLERS
 from ..errors import (
@@ -275,7 +276,8 @@ class CBackend:
 
     def call_stacked(self, name: str, rows: int, args: list[np.ndarray], stacked: list[bool]) -> np.ndarray:
         """Function ``name`` at ``rows`` rows, (rows, *shape): one call per row (the extension's
-        callables do this in C; this is the path that names the row that fails)."""
+        callables do this in C). A failing row raises its call's own error; ``Model`` names the row
+        (``coopgen.batch.raise_first_failing_row``), in the same words as on the CasADi backend."""
         if name not in self._entries:
             return self.saved_stacked(name, rows, args, stacked)
         if self.extension is not None and name in FUNCTIONS:
@@ -283,13 +285,7 @@ class CBackend:
             out = kernel(*[a if s else np.ravel(a) for a, s in zip(args, stacked)])
             if out is not None:
                 return out
-        out = []
-        for k in range(rows):
-            try:
-                out.append(self.call(name, *[a[k] if s else a for a, s in zip(args, stacked)]))
-            except ValueError as exc:
-                raise type(exc)(f"row {k}: {exc}") from None
-        return np.array(out)
+        return np.array([self.call(name, *row_of(args, stacked, k)) for k in range(rows)])
 
     def saved_stacked(self, name: str, rows: int, args: list[np.ndarray], stacked: list[bool]) -> np.ndarray:
         out = stacked_call(self.saved(name), rows, args, stacked)[0]
