@@ -6,11 +6,11 @@ constraint solved with Lagrange multipliers (the KKT system of the constrained d
 ("facing"): Pinocchio's own constrained dynamics, pin.constraintDynamics with a CONTACT_6D (the
 rigid grasp) and a CONTACT_3D (the point contact) RigidConstraintModel.
 
-The arms are rebuilt from the description files alone (TOML read here), and consistent states are
-made here by inverse kinematics of this file's own, not by the derivation: what is compared is the
-joint acceleration of the first arm, from the oracle and from ``Model.forward_dynamics``, under the
-per-arm torques that ``Model.distribute`` gives for a random reduced torque (with a random squeeze,
-which must change nothing).
+The arms are rebuilt from the description files alone (TOML read here, expressions by the
+description grammar), and consistent states are made here by inverse kinematics of this file's own,
+not by the derivation: what is compared is the joint acceleration of the first arm, from the oracle
+and from ``Model.forward_dynamics``, under the per-arm torques that ``Model.distribute`` gives for a
+random reduced torque (with a random squeeze, which must change nothing).
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import sympy as sp
+from coopgen_derive.describe.expressions import parse_expression
 
 import coopgen
 from coopgen.cooperative import constraint_maps
@@ -34,13 +36,17 @@ TOL = 1e-9
 
 # --- the arms, from their description files ------------------------------------------------------
 def _value(x, quantities: dict) -> float:
-    if isinstance(x, str):
-        return float(eval(x, {"__builtins__": {}}, dict(quantities)))  # names and arithmetic only
-    return float(x)
+    """A number, or an expression of the file's quantities read by the description grammar (text is
+    parsed, never run as code)."""
+    if not isinstance(x, str):
+        return float(x)
+    values = {sp.Symbol(k, real=True): v for k, v in quantities.items()}
+    return float(parse_expression(x, values).subs(values))
 
 
-def _angle(x) -> float:
-    return float(eval(x, {"__builtins__": {}}, {"pi": np.pi})) if isinstance(x, str) else float(x)
+def _inertia(table: dict, quantities: dict) -> np.ndarray:
+    g = {k: _value(table.get(k, 0), quantities) for k in ("xx", "yy", "zz", "xy", "xz", "yz")}
+    return np.array([[g["xx"], g["xy"], g["xz"]], [g["xy"], g["yy"], g["yz"]], [g["xz"], g["yz"], g["zz"]]])
 
 
 def _add_arm(model: pin.Model, arm_file: Path, base: pin.SE3, prefix: str) -> tuple[list[int], int]:
@@ -62,11 +68,7 @@ def _add_arm(model: pin.Model, arm_file: Path, base: pin.SE3, prefix: str) -> tu
             placement,
             f"{prefix}{link['name']}",
         )
-        it = link["inertia"]
-        g = {k: _value(it.get(k, 0), qs) for k in ("xx", "yy", "zz", "xy", "xz", "yz")}
-        inertia = np.array(
-            [[g["xx"], g["xy"], g["xz"]], [g["xy"], g["yy"], g["yz"]], [g["xz"], g["yz"], g["zz"]]]
-        )
+        inertia = _inertia(link["inertia"], qs)
         model.appendBodyToJoint(
             jid,
             pin.Inertia(_value(link["mass"], qs), np.array([_value(c, qs) for c in link["com"]]), inertia),
@@ -89,7 +91,6 @@ class Chain:
 
     def __init__(self, name: str, with_object: bool = False):
         spec = tomllib.loads((MODELS / f"{name}.toml").read_text())
-        self.spec = spec
         qs = spec.get("quantities", {})
         self.model = pin.Model()
         self.model.gravity.linear = np.array([0.0, 0.0, -float(spec["gravity"])])
@@ -97,7 +98,7 @@ class Chain:
         for arm in spec["arms"]:
             b = arm["base"]
             base = pin.SE3(
-                pin.rpy.rpyToMatrix(*[_angle(v) for v in b.get("rpy", [0, 0, 0])]),
+                pin.rpy.rpyToMatrix(*[_value(v, {}) for v in b.get("rpy", [0, 0, 0])]),
                 np.array([_value(v, qs) for v in b["origin"]]),
             )
             joints, fid = _add_arm(self.model, MODELS / arm["description"], base, f"{arm['name']}_")
@@ -106,13 +107,9 @@ class Chain:
         obj = spec["object"]
         self.mass = _value(obj["mass"], qs)
         self.com = np.array([_value(c, qs) for c in obj["com"]])
-        it = obj["inertia"]
-        g = {k: _value(it.get(k, 0), qs) for k in ("xx", "yy", "zz", "xy", "xz", "yz")}
-        self.inertia = np.array(
-            [[g["xx"], g["xy"], g["xz"]], [g["xy"], g["yy"], g["yz"]], [g["xz"], g["yz"], g["zz"]]]
-        )
+        self.inertia = _inertia(obj["inertia"], qs)
         nom = obj["nominal"]
-        self.R_nom = pin.rpy.rpyToMatrix(*[_angle(v) for v in nom.get("rpy", [0, 0, 0])])
+        self.R_nom = pin.rpy.rpyToMatrix(*[_value(v, {}) for v in nom.get("rpy", [0, 0, 0])])
         self.p_nom = np.array([_value(v, qs) for v in nom["origin"]])
         self.grasps = spec["grasps"]
         self.at = [np.array([_value(v, qs) for v in gr["at"]]) for gr in self.grasps]
@@ -160,10 +157,6 @@ def _newton_ik(chain: Chain, i: int, q: np.ndarray, target: np.ndarray) -> np.nd
     if not np.max(np.abs(chain.tool(i)[0] - target)) < 1e-12:
         raise ValueError(f"arm {i} cannot reach {target}")
     return q
-
-
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
 
 
 # --- consistent states -----------------------------------------------------------------------------
@@ -264,7 +257,7 @@ def oracle_accelerations(layout: Layout, st: dict, P: list[np.ndarray]) -> np.nd
         A[:, :nv] = J[:3]
         A[:, nv : nv + 3] = -np.eye(3)
         if free:
-            A[:, nv + 3 :] = _skew(a_w) @ R  # -(R w_b') x a_w = a_w x (R w_b')
+            A[:, nv + 3 :] = pin.skew(a_w) @ R  # -(R w_b') x a_w = a_w x (R w_b')
         rows.append(A)
         rhs.append(-drift[:3] + np.cross(w_world, np.cross(w_world, a_w)))
         if free and ch.grasps[i]["type"] == "rigid":
@@ -381,11 +374,9 @@ def test_facing_matches_pinocchio_constraint_dynamics() -> None:
         pin.LOCAL,
     )
     models = pin.StdVec_RigidConstraintModel()
-    models.append(c6)
-    models.append(c3)
+    models.extend([c6, c3])
     datas = pin.StdVec_RigidConstraintData()
-    for c in models:
-        datas.append(c.createData())
+    datas.extend([c.createData() for c in models])
     data = pm.createData()
     pin.initConstraintDynamics(pm, data, models, datas)
     settings = pin.ProximalSettings(1e-14, 0.0, 1)
