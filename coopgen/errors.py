@@ -13,11 +13,12 @@ NOT_POSITIVE_DEFINITE = "H(q) is not positive definite for these parameters (no 
 NO_CLOSURE = "q is outside the closed chain's workspace (a following arm cannot keep its contact)"
 CELL_NO_CLOSURE = "x is out of the cell's reach: a grasp does not close (the arms' inverse kinematics)"
 
-# A cell's coordinates are its object's pose, not joints: the joint-space closed loop, its scenario
-# files and its default paths do not apply to it.
+# A cell's coordinates are its object's pose, not joints: the joint-space closed loop and its
+# paths do not apply to it; its scenarios have kind = "cell".
 CELL_REFUSAL = (
     "{name!r} is a cell (its coordinates are the object's pose): it runs in object space, "
-    "coopgen.objectspace.simulate.simulate_cell or `coopgen demo two-arms --system {name}`"
+    'coopgen.objectspace.simulate.simulate_cell or a cell scenario (kind = "cell"; '
+    "`coopgen simulate --system {name}` runs its default)"
 )
 
 

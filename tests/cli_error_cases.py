@@ -2,7 +2,8 @@
 and the table "Command line" of docs/errors.md.
 
 A case is an argv (``TMP`` stands for a fresh folder holding ``a-file``, a regular file, and
-``read-only/``, a folder nobody may write to) and a fragment of the one line it must print on
+``read-only/``, a folder nobody may write to; ``CELL`` for the two-UR5 cell's folder, derived on
+first use) and a fragment of the one line it must print on
 stderr. ``unprivileged`` cases run with the effective uid of ``nobody`` when the tests run as root
 (root writes anywhere). ``inject`` makes the run fail inside the engine, as an internal error
 would. ``python tests/errors_doc.py`` rewrites the docs from the cases.
@@ -148,6 +149,26 @@ CASES: list[Case] = [
         ("demo", "two-arms", "--out", "TMP/demo", "--duration", "0"),
         "argument --duration: expected a positive finite number, got '0'",
     ),
+    Case(
+        "cell-simulate-joint-space-flag",
+        ("simulate", "--system", "CELL", "--friction", "3", "--backend", "casadi"),
+        "--friction: not a field of a cell scenario ('CELL' runs in object space)",
+    ),
+    Case(
+        "cell-simulate-joint-space-path",
+        ("simulate", "--system", "CELL", "--path", "line", "--backend", "casadi"),
+        "--path line: 'two-ur5' is a cell; its path is the object's pose path",
+    ),
+    Case(
+        "cell-simulate-unknown-field",
+        ("simulate", "--system", "CELL", "--set", "path.turn=3", "--backend", "casadi"),
+        "field 'path.turn' = 3: unknown field; expected one of kind, lift, turn_deg, times",
+    ),
+    Case(
+        "cell-simulate-python-engine",
+        ("simulate", "--system", "CELL", "--engine", "python", "--backend", "casadi", "--duration", "0.01"),
+        "engine: 'python' is not one of auto, c, casadi",
+    ),
     Case("info-unknown-system", ("info", "no-such-system"), "system 'no-such-system': not found"),
     Case("info-no-system", ("info",), "the following arguments are required: system"),
     Case("unknown-command", ("frobnicate",), "argument command: invalid choice: 'frobnicate'"),
@@ -194,7 +215,8 @@ def run_case(case: Case, base: Path) -> tuple[int, str]:
 
 
 def _run(case: Case, base: Path) -> tuple[int, str]:
-    argv = [a.replace("TMP", str(base)) for a in case.argv]
+    cell = cell_reference() if "CELL" in case.argv else "CELL"
+    argv = [a.replace("TMP", str(base)).replace("CELL", cell) for a in case.argv]
     err = io.StringIO()
     patch = (
         mock.patch("coopgen.sim.progress.ProgressBar.__call__", fail_at_first_progress)
@@ -210,8 +232,14 @@ def _run(case: Case, base: Path) -> tuple[int, str]:
     trace = traceback_file(err.getvalue())
     if trace is not None:  # the case checks the line; the file itself, test_cli_errors.py
         trace.unlink(missing_ok=True)
-    text = err.getvalue().replace(str(base), "TMP")
+    text = err.getvalue().replace(str(base), "TMP").replace(cell, "CELL")
     return code, TRACEBACK.sub("TRACEBACK", text)
+
+
+def cell_reference() -> str:
+    from cells import cell_folder
+
+    return str(cell_folder("two-ur5"))
 
 
 def traceback_file(stderr_text: str) -> Path | None:

@@ -106,3 +106,50 @@ def test_the_c_controller_steps_are_the_python_laws(name) -> None:
             assert len(ours) == len(theirs)
             for a, b in zip(ours, theirs):
                 assert np.abs(a - b).max() <= 1e-9 * max(1.0, np.abs(b).max()), ctrl.name
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CELLS)
+def test_the_whole_run_c_is_the_casadi_engine(name) -> None:
+    """<prefix>_object_simulate_<law> against the CasADi engine's graphs of the same loop, for each
+    law, at every RK4 stage and sampled; and a start out of reach stops the C run at once."""
+    from coopgen.objectspace import scenario
+    from coopgen.objectspace.simulate import simulate_cell
+
+    folder = cell_folder(name)
+    models = {"c": coopgen.load_model(folder, backend="c"), "casadi": coopgen.load_model(folder)}
+    for law in ("adaptive", "robust", "computed_torque"):
+        for sampled in (False, True):
+            logs = {
+                engine: simulate_cell(
+                    m,
+                    scenario.demo_path(m),
+                    scenario.controllers(m)[law],
+                    scenario.parameters(m).true,
+                    0.3,
+                    internal=scenario.INTERNAL,
+                    sampled=sampled,
+                    engine=engine,
+                )  # fmt: skip
+                for engine, m in models.items()
+            }
+            c, cas = logs["c"], logs["casadi"]
+            assert sorted(c.signals) == sorted(cas.signals) and len(c.t) == 301
+            pairs = [(getattr(c, k), getattr(cas, k)) for k in ("x", "xi", "F", "V", "tau_arms")]
+            pairs += [(c.signals[k], cas.signals[k]) for k in cas.signals]
+            for a, b in pairs:
+                assert np.abs(a - b).max() <= 1e-9 * max(1.0, np.abs(b).max()), (law, sampled)
+    m = models["c"]
+    far = m.x_nominal.copy()
+    far[2] += 3.0
+    ctrl = scenario.controllers(m)["computed_torque"]
+    with pytest.raises(
+        FloatingPointError, match=r"left the cell's workspace by t = 0.000 s \(C error -102\)"
+    ):
+        simulate_cell(m, scenario.demo_path(m), ctrl, duration=0.01, x0=far, engine="c")
+    spec_args = [m.x_nominal, np.zeros(m.n), ctrl.law_of.pi0, ctrl.law_of.lam, ctrl.law_of.kd]
+    ref = [np.tile(m.x_nominal, (3, 1)), np.zeros((3, m.n)), np.zeros((3, m.n))]
+    with pytest.raises(InputError, match="argument 'dt' is invalid"):
+        m.backend.run(
+            "object_simulate_computed_torque", *spec_args, *ref, m.param_sets["nominal"], -1.0, 1, 1, 0
+        )

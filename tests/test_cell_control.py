@@ -146,3 +146,14 @@ def test_flipping_either_law_makes_the_run_worse(ur5) -> None:
     print({k: f"{v * 1e3:.4f} mm" for k, v in runs.items()})
     for name in ("adaptive", "robust"):
         assert runs[name, -1.0] > 1.5 * runs[name, 1.0]
+
+
+def test_the_engine_is_checked(ur5) -> None:
+    ctrl = scenario.controllers(ur5)["computed_torque"]
+    path = lift_turn_set_down(ur5.x_nominal[:3], times=QUICK)
+    with pytest.raises(
+        InputError, match="engine: 'c' cannot run computed_torque on two-ur5: the model is loaded"
+    ):
+        simulate_cell(ur5, path, ctrl, duration=0.01, engine="c")
+    with pytest.raises(InputError, match="engine: 'python' is not one of auto, c, casadi"):
+        simulate_cell(ur5, path, ctrl, duration=0.01, engine="python")

@@ -102,23 +102,25 @@ def test_the_split_gives_the_generalized_force_and_the_internal_wrench(model) ->
 
 
 def test_the_joint_space_loop_and_scenarios_refuse_a_cell_by_name(model, tmp_path, capsys) -> None:
+    """A cell runs in object space: the joint-space loop, its defaults and a joint-space scenario
+    file naming a cell are refused in one line that says how it runs."""
     from coopgen.cli import main
-    from coopgen.scenario import default_scenario
+    from coopgen.scenario import derived_scenario
 
     ctrl = coopgen.ComputedTorqueController(lam=[1.0] * model.n, kd=[1.0] * model.n, pi0="nominal")
     with pytest.raises(InputError, match=rf"model: '{model.name}' is a cell .*simulate_cell"):
         coopgen.simulate(model, None, ctrl, duration=0.1)
     with pytest.raises(InputError, match=rf"system '{model.name}' is a cell"):
-        default_scenario(model)
+        derived_scenario(model)
     scenario = tmp_path / "cell.toml"
     scenario.write_text(
         f'system = "{model.folder}"\ncontroller = "computed_torque"\nduration = 1.0\ndt = 1e-3\n'
         '[path]\nkind = "line"\np1 = [0, 0, 0]\np2 = [0.1, 0, 0]\nT = 1.0\n'
         '[computed_torque]\nlam = 1.0\nkd = 1.0\npi0 = "nominal"\n'
     )
-    for argv in (["simulate", "--system", str(model.folder)], ["simulate", str(scenario)]):
-        assert main([*argv, "--out", str(tmp_path / "run")]) == 2
-        err = capsys.readouterr().err.strip()
-        assert len(err.splitlines()) == 1 and f"'{model.name}' is a cell" in err
-        assert f"coopgen demo two-arms --system {model.name}" in err
+    assert main(["simulate", str(scenario), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"'{model.name}' is a cell" in err
+    assert 'kind = "cell"' in err
+    assert f"coopgen simulate --system {model.name}" in err
     assert not (tmp_path / "run").exists()

@@ -9,6 +9,7 @@ import argparse
 import sys
 import time
 
+from ..model import BACKENDS, fastest_backend
 from ..objectspace.demo import PLANTS, run_demo
 from .arguments import output_folder, positive
 
@@ -23,6 +24,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plant", choices=(*PLANTS, "both"), default="both", help="default: %(default)s")
     p.add_argument("--duration", type=positive, default=None, help="s (default: the path and one second)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures (no matplotlib needed)")
+    p.add_argument(
+        "--backend", choices=BACKENDS, default=fastest_backend(),
+        help="the cell's backend: on c the own-plant runs are whole runs in C (the cell's C is compiled "
+        "once, about a minute, then cached); default: %(default)s",
+    )  # fmt: skip
     p.set_defaults(run=run)
 
 
@@ -31,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     plants = PLANTS if args.plant == "both" else (args.plant,)
     run_demo(
         args.out, args.system, plants, args.duration, not args.no_plots,
-        log=lambda line: print(line, file=sys.stderr),
+        log=lambda line: print(line, file=sys.stderr), backend=args.backend,
     )  # fmt: skip
     print((args.out / "results.md").read_text())
     print(f"wrote {args.out}/ in {time.perf_counter() - t0:.1f} s", file=sys.stderr)

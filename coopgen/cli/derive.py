@@ -84,9 +84,6 @@ def write_scenarios(out: Path, names: list[str]) -> None:
         if folder.name not in names and (folder / FILE).is_file():
             continue
         model = load_model(folder)
-        if model.kind == "cell":
-            print(f"  {folder.name}: a cell, run in object space: coopgen demo two-arms --system {folder}")
-            continue
         try:
             write_default_scenario(model)
         except ValueError as exc:  # a model with no default path: the system is still usable

@@ -17,7 +17,8 @@ from ..model import BACKENDS, available_models, fastest_backend, load_model
 from ..scenario import Scenario, ScenarioRun, default_scenario, prepare, run_scenario
 from ..sim import ERROR_BOUND, ProgressBar, SimulationDiverged, SimulationFailed, SimulationLog
 from .arguments import non_negative, numbers, output_folder, percent, positive, positive_or_inf, waypoints
-from .simulate_flags import flag_values
+from .simulate_cell import run_cell
+from .simulate_flags import cell_flag_values, flag_values
 
 EXIT_STOPPED = 2  # the run diverged or the path was rejected
 FRAME = "tool point of the first arm in that arm's base frame, m"
@@ -90,7 +91,8 @@ def scenario_of(args: argparse.Namespace) -> Scenario:
         sc = default_scenario(load_model(args.system or _default_system()), args.path)
     if args.torque_disturbance and len(args.torque_disturbance) > 2:
         raise InputError(f"--torque-disturbance: expected AMP or AMP,HZ, got {args.torque_disturbance}")
-    sc = sc.with_values(flag_values(args, sc), source="the command line")
+    flags = cell_flag_values(args, sc) if sc.data.get("kind") == "cell" else flag_values(args, sc)
+    sc = sc.with_values(flags, source="the command line")
     return sc.with_values(args.set) if args.set else sc
 
 
@@ -98,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
     sc = scenario_of(args)
     if args.save_scenario is not None:
         sc.save(args.save_scenario)
+    if sc.data.get("kind") == "cell":
+        return run_cell(args, sc)
     model, reference = prepare(sc, backend=args.backend)  # a path the arm cannot follow is refused here
     label = f"{model.name} {sc.table('path')['kind']} {sc.controller}"
     try:

@@ -43,17 +43,21 @@ def shipped_description(system: str) -> Path:
     return path
 
 
-def cell_model(system: str, out: Path, log: Callable[[str], None]) -> CellModel:
-    """The cell ``system``: found by name, else derived into ``out/systems`` (incremental)."""
+def cell_model(system: str, out: Path, log: Callable[[str], None], backend: str = "casadi") -> CellModel:
+    """The cell ``system`` on ``backend``: found by name, else derived into ``out/systems``
+    (incremental)."""
     try:
-        model = load_model(find_system(system))
+        folder = find_system(system)
     except ValueError:
         from coopgen_derive.generate import generate  # the derive extra (checked just before)
 
         description = shipped_description(system)
         log(f"deriving {system} from {description.name} into {out / 'systems'} ...")
         generate(out / "systems", [description], log=log)
-        model = load_model(out / "systems" / system)
+        folder = out / "systems" / system
+    if backend == "c":
+        log(f"loading {system} on the C backend (its C is compiled once, about a minute, then cached) ...")
+    model = load_model(folder, backend=backend)
     if not isinstance(model, CellModel):
         raise InputError(f"system {system!r} is a {model.kind} system, not a cell")
     return model
@@ -89,7 +93,7 @@ def row(
 ) -> dict:
     box = scenario.object_block(model)
     out: dict[str, Any] = {"law": name, "plant": plant, **log.metrics(), "seconds": round(seconds, 1)}
-    out["internal_wrench_error"] = internal_error(measured, np.asarray(scenario.INTERNAL), log.t)
+    out["internal_wrench_error"] = internal_error(measured, log.internal[0], log.t)
     if "pi_hat" in log.signals:
         out["object_mass_estimate_kg"] = float(log.pi_hat[-1, box.start])
     out["V_increase"] = float(np.diff(log.V).max())
@@ -129,12 +133,14 @@ def run_demo(
     duration: float | None = None,
     plots: bool = True,
     log: Callable[[str], None] = print,
+    backend: str = "casadi",
 ) -> dict:
-    """Run the scenario on ``plants`` and write everything into ``out``; returns results.json."""
+    """Run the scenario on ``plants`` and write everything into ``out``; returns results.json.
+    On ``backend`` "c" the own-plant runs are the cell's whole-run C."""
     bad = [p for p in plants if p not in PLANTS]
     if bad:
         raise InputError(f"plants: {bad[0]!r} is not one of {', '.join(PLANTS)}")
-    model = cell_model(system, out, log)  # an unknown cell is refused before out is created
+    model = cell_model(system, out, log, backend)  # an unknown cell is refused before out is created
     out.mkdir(parents=True, exist_ok=True)
     rows, logs = [], {}
     for name in scenario.controllers(model):

@@ -33,8 +33,12 @@ def load_system(sc: Scenario, backend: str = "casadi") -> Model:
         model = load_model(sc.system_reference(), backend=backend)
     except ValueError as exc:
         raise ScenarioError(f"{sc.source}: field 'system' = {sc.data['system']!r}: {exc}") from None
-    if model.kind == "cell":
+    cell = sc.data.get("kind") == "cell"
+    if model.kind == "cell" and not cell:
         why = CELL_REFUSAL.format(name=model.name)
+        raise ScenarioError(f"{sc.source}: field 'system' = {sc.data['system']!r}: {why}")
+    if cell and model.kind != "cell":
+        why = f"{model.name!r} is not a cell (two arms holding one object) but of kind {model.kind!r}"
         raise ScenarioError(f"{sc.source}: field 'system' = {sc.data['system']!r}: {why}")
     return model
 

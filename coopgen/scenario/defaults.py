@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -19,6 +20,7 @@ import numpy as np
 from ..errors import CELL_REFUSAL, InputError
 from ..paper.scenario import DT, DURATION, EPS, KPI, PAPER_P1, PAPER_P2, PAPER_T, gains
 from . import start
+from .cell import cell_scenario
 from .gains import SPREAD, default_gains
 from .scenario import Scenario
 
@@ -45,19 +47,25 @@ def is_paper_system(model: Model) -> bool:
 def default_scenario(model: Model, path: str | None = None) -> Scenario:
     """The system's default scenario (see the module docstring); ``path`` ("line" or
     "semicircle") picks the paper's case for a paper system."""
-    refuse_cell(model)
     own = model.folder / FILE
     if own.is_file() and path is None:
         return Scenario.load(own)
+    if model.kind == "cell":
+        if path is not None:
+            raise InputError(f"--path {path}: {model.name!r} is a cell; its path is the object's pose path")
+        return cell_scenario(model, system=reference_of(model))  # type: ignore[arg-type]
     if is_paper_system(model):
         return paper_scenario(model, path or "line")
-    return derived_scenario(model)
+    return derived_scenario(model, system=reference_of(model))
 
 
-def refuse_cell(model: Model) -> None:
-    """A cell has no joint-space scenario: its paths are the object's poses."""
-    if model.kind == "cell":
-        raise InputError(f"system {CELL_REFUSAL.format(name=model.name)}")
+def reference_of(model: Model) -> str:
+    """How a scenario names ``model``: its name where that finds its folder, else the folder."""
+    from ..systems import available_systems
+
+    found = available_systems().get(model.name)
+    same = found is not None and Path(found).resolve() == model.folder.resolve()
+    return model.name if same else str(model.folder.resolve())
 
 
 def paper_scenario(model: Model, path: str = "line") -> Scenario:
@@ -88,6 +96,8 @@ def paper_scenario(model: Model, path: str = "line") -> Scenario:
 def derived_scenario(model: Model, system: str | None = None) -> Scenario:
     """Defaults computed from the model; ``system`` is what the file calls the system (its name,
     or "." for a scenario inside the system's own folder)."""
+    if model.kind == "cell":  # its defaults are cell_scenario's: its paths are the object's poses
+        raise InputError(f"system {CELL_REFUSAL.format(name=model.name)}")
     path, ref = start.default_path(model)
     pi0 = model.param_sets["nominal"]
     g = default_gains(model, ref, pi0)
@@ -112,8 +122,8 @@ def derived_scenario(model: Model, system: str | None = None) -> Scenario:
 
 def write_default_scenario(model: Model) -> Scenario:
     """Compute the defaults and write them into the system's folder as ``scenario.toml``."""
-    refuse_cell(model)
-    sc = derived_scenario(model, system=".")
+    cell = model.kind == "cell"
+    sc = cell_scenario(model, system=".") if cell else derived_scenario(model, system=".")  # type: ignore[arg-type]
     sc.folder = model.folder.resolve()
     sc.save(model.folder / FILE)
     return sc
