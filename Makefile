@@ -52,12 +52,16 @@ docs: setup-test
 # Per-call time of H, forward dynamics and Y: generated C (C loop, ctypes), CasADi, Pinocchio, lambdify;
 # the recursive forms' C against Pinocchio's C++ on the Panda, the UR5 and the paper arm; then the
 # fast path: a whole run in C against a MuJoCo-stepped loop, Model.Y against Pinocchio from Python,
-# stacked against looped calls, sweep runs per second, reproduce's wall clock.
+# stacked against looped calls, sweep runs per second, reproduce's wall clock; a cell's whole run in
+# C against its CasADi engine and a MuJoCo loop (`bench_cell.py`, whose quick mode runs in
+# `make test-slow`, where the cells' C is compiled anyway).
 # `make bench-run BENCH_FLAGS=--quick` (no set-up) is what the tests run.
 bench: setup-test
 	$(MAKE) bench-run
 	$(PY) bench/bench_recursive.py --robot ur5
 	$(PY) bench/bench_recursive.py --robot paper-arm
+	$(PY) bench/bench_cell.py --cell two-ur5
+	$(PY) bench/bench_cell.py --cell two-panda
 
 bench-run:
 	$(PY) bench/bench_dynamics.py $(BENCH_FLAGS)

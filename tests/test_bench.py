@@ -42,3 +42,19 @@ def test_make_bench_runs_in_quick_mode(tmp_path):
     ]  # fmt: skip
     assert all(math.isfinite(v) and v > 0 for v in values), values
     assert data["sweep"]["runs"] == 8 and data["whole_run"]["max_error_mujoco_rad"] < 0.05
+
+
+@pytest.mark.slow
+def test_the_cell_bench_runs_in_quick_mode(tmp_path):
+    """bench_cell.py --quick: the cell's whole-run C, its CasADi engine and the MuJoCo loop run,
+    and the C and CasADi runs are the same run (the script exits non-zero otherwise)."""
+    figures = tmp_path / "cell.json"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    run = subprocess.run(
+        [sys.executable, "bench/bench_cell.py", "--quick", "--json", str(figures)],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    data = json.loads(figures.read_text())
+    assert data["quick"] is True and data["steps"] == 200 and data["c_casadi_difference"] <= 1e-9
+    assert all(math.isfinite(data[k]) and data[k] > 0 for k in ("c_s", "casadi_s", "mujoco_s"))
