@@ -184,7 +184,10 @@ assert np.allclose(panda.internal_wrench(x, np.concatenate(wrenches)), scenario.
 # $e_R = \tfrac12 \mathrm{vee}(R_d R^T - R R_d^T)$ and its exact rate, and the Lyapunov function's
 # orientation term $c\,\mathrm{tr}(I - R_d R^T)$, whose rate is $2c\, e_R \cdot (\omega_d - \omega)$: with
 # $\sigma = v_0 - \xi$ the adaptive law's $V$ is non-increasing as in Eq. 22. A short run of the
-# scenario (`coopgen demo two-arms` runs it in full, also on MuJoCo) on the two UR5s:
+# scenario on the two UR5s (`coopgen demo two-arms` runs it in full, also on MuJoCo;
+# `coopgen simulate --system two-ur5` runs one law from the cell's scenario file, and on a model
+# loaded with `backend="c"` each run is one call of the cell's whole-run C,
+# `two_ur5_object_simulate_<law>`):
 
 # %%
 from coopgen.objectspace.reference import lift_turn_set_down  # noqa: E402
