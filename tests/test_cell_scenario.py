@@ -130,3 +130,12 @@ def test_derive_writes_the_cells_default_scenario(tmp_path, capsys) -> None:
     sc = Scenario.load(out / "two-ur5" / "scenario.toml")
     assert sc.data["kind"] == "cell" and sc.data["system"] == "."
     assert sc.system_reference() == str((out / "two-ur5").resolve())
+
+
+def test_a_shipped_cell_not_yet_derived_is_named_with_the_commands_that_run_it(capsys, monkeypatch) -> None:
+    monkeypatch.delenv("COOPGEN_PATH", raising=False)
+    assert main(["simulate", "--system", "two-panda"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "system 'two-panda': not found" in err
+    assert "it is a shipped cell: derive it first, `coopgen derive " in err
+    assert "cells/two-panda.toml --out cells`" in err

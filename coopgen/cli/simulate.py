@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..control import CONTROLLERS
 from ..errors import InputError
@@ -88,12 +89,30 @@ def scenario_of(args: argparse.Namespace) -> Scenario:
             raise InputError("--system: the scenario file names its system; change it with --set system=...")
         sc = Scenario.load(args.scenario)
     else:
-        sc = default_scenario(load_model(args.system or _default_system()), args.path)
+        sc = default_scenario(_load_default_system(args.system or _default_system()), args.path)
     if args.torque_disturbance and len(args.torque_disturbance) > 2:
         raise InputError(f"--torque-disturbance: expected AMP or AMP,HZ, got {args.torque_disturbance}")
     flags = cell_flag_values(args, sc) if sc.data.get("kind") == "cell" else flag_values(args, sc)
     sc = sc.with_values(flags, source="the command line")
     return sc.with_values(args.set) if args.set else sc
+
+
+def _load_default_system(system: str) -> Any:
+    """The system by name or folder; a shipped cell not derived yet is named with the commands that
+    derive and run it (cells are derived on demand, not shipped in generated/)."""
+    try:
+        return load_model(system)
+    except ValueError as exc:
+        from ..objectspace.demo import shipped_cell
+
+        description = shipped_cell(system)
+        if description is None:
+            raise
+        raise InputError(
+            f"{exc}; it is a shipped cell: derive it first, `coopgen derive {description} --out cells`, "
+            f"then `coopgen simulate cells/{system}/scenario.toml` (or run `coopgen demo two-arms "
+            f"--system {system}`)"
+        ) from None
 
 
 def run(args: argparse.Namespace) -> int:

@@ -85,12 +85,10 @@ def step_spec(
     return FunctionSpec(name, name, REFERENCE_INPUTS + inputs, outputs, summary)
 
 
-def simulation_spec(cls: type[Controller]) -> tuple[FunctionSpec, dict[str, Arg]]:
-    """A controller's whole-run simulator in C, ``<prefix>_simulate_<name>``, and its argument
-    table: the initial state, the step's own inputs (its state's as the value at t = 0), the run's
-    inputs (coopgen.contract.RUN_ARGS), then the log: the run's, the state's and each signal's."""
-    table = ARGS | RUN_ARGS | cls.step_args
-    own = cls.step.inputs[len(REFERENCE_INPUTS) :]
+def log_arguments(cls: type[Controller], table: dict[str, Arg]) -> list[str]:
+    """A whole-run simulator's log of the law's state and signals: adds ``log_<name>`` to
+    ``table`` for each (and marks the state's input as its value at t = 0); returns their names.
+    Shared by the joint-space and the object-space simulators."""
     logs = []
     logged = ([cls.state] if cls.state is not None else []) + list(cls.signals)
     for sig in logged:
@@ -101,6 +99,16 @@ def simulation_spec(cls: type[Controller]) -> tuple[FunctionSpec, dict[str, Arg]
         log = Arg(f"log_{sig.name}", ("rows", sig.size), unit, f"{sig.label} at the logged steps")
         table[log.name] = log
         logs.append(log.name)
+    return logs
+
+
+def simulation_spec(cls: type[Controller]) -> tuple[FunctionSpec, dict[str, Arg]]:
+    """A controller's whole-run simulator in C, ``<prefix>_simulate_<name>``, and its argument
+    table: the initial state, the step's own inputs (its state's as the value at t = 0), the run's
+    inputs (coopgen.contract.RUN_ARGS), then the log: the run's, the state's and each signal's."""
+    table = ARGS | RUN_ARGS | cls.step_args
+    own = cls.step.inputs[len(REFERENCE_INPUTS) :]
+    logs = log_arguments(cls, table)
     spec = FunctionSpec(
         f"simulate_{cls.name}",
         f"simulate_{cls.name}",

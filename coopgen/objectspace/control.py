@@ -28,7 +28,6 @@ Lambda K_D must be one number c, which binding checks.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -38,6 +37,7 @@ from numpy.typing import ArrayLike
 from ..arrays import as_vector
 from ..contract import ARGS, RUN_ARGS, Arg, FunctionSpec
 from ..control import NUMPY, Controller, ControlOutput
+from ..control.base import log_arguments
 from ..errors import InputError
 from .geometry import orientation_energy, orientation_error, orientation_error_rate, quaternion_matrix
 
@@ -115,16 +115,7 @@ def object_simulation(law: type[Controller]) -> tuple[FunctionSpec, dict[str, Ar
     step = object_step(law)
     table = step_table(law) | RUN_ARGS | RUN_ONLY
     own = step.inputs[len(REFERENCE_INPUTS) :]
-    logged = ([law.state] if law.state is not None else []) + list(law.signals)
-    logs = []
-    for sig in logged:
-        if sig is law.state:
-            arg = table[sig.name]
-            table[sig.name] = dataclasses.replace(arg, doc=f"{arg.doc}, at t = 0")
-        unit = table[sig.name].unit if sig.name in table else ""
-        log = Arg(f"log_{sig.name}", ("rows", sig.size), unit, f"{sig.label} at the logged steps")
-        table[log.name] = log
-        logs.append(log.name)
+    logs = log_arguments(law, table)
     spec = FunctionSpec(
         f"object_simulate_{law.name}",
         f"object_simulate_{law.name}",

@@ -43,6 +43,14 @@ def shipped_description(system: str) -> Path:
     return path
 
 
+def shipped_cell(system: str) -> Path | None:
+    """The shipped description of the cell ``system``, or None (no such cell, or no derive extra)."""
+    try:
+        return shipped_description(system)
+    except InputError:
+        return None
+
+
 def cell_model(system: str, out: Path, log: Callable[[str], None], backend: str = "casadi") -> CellModel:
     """The cell ``system`` on ``backend``: found by name, else derived into ``out/systems``
     (incremental)."""

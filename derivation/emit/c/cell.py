@@ -27,7 +27,7 @@ from .cell_controllers import controller_kernels, step_extras
 from .cell_run import length, simulators
 from .kernels import Kernel, casadi_kernel
 from .printer import CCode, c_double, ops_summary, wrap_declaration
-from .render import FOLDER, c_prefix, c_signature, environment, escape_context
+from .render import FOLDER, argument_context, c_prefix, c_signature, environment, escape_context
 
 CLOSURE_TOL = 1e-9  # m and rad: a grasp this far from its tool frame is not held
 
@@ -69,21 +69,7 @@ def cell_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
 
 def _controller(prefix: str, law: type[Controller], kernels: dict[str, Kernel]) -> dict[str, Any]:
     spec, table = object_step(law), step_table(law)
-    args = []
-    for position, arg in enumerate(spec.args(table), start=1):
-        args.append(
-            {
-                "name": arg.name,
-                "position": position,
-                "length": CCode(arg.c_length()),
-                "unit": CCode(arg.unit),
-                "doc": CCode(arg.doc),
-                "output": arg.name in spec.outputs,
-                "flag": arg.flag,
-                "nullable": arg.nullable,
-                "fill": CCode("-HUGE_VAL" if arg.name.endswith("_lo") else "HUGE_VAL"),
-            }
-        )
+    args = [argument_context(a, k, a.name in spec.outputs) for k, a in enumerate(spec.args(table), start=1)]
     return {
         "name": spec.name,
         "signature": CCode(c_signature(prefix, spec, table)),
@@ -97,18 +83,7 @@ def _controller(prefix: str, law: type[Controller], kernels: dict[str, Kernel]) 
 
 
 def _function(prefix: str, spec: FunctionSpec, kernels: dict[str, Kernel]) -> dict[str, Any]:
-    args = []
-    for position, arg in enumerate(spec.args(ARGS), start=1):
-        args.append(
-            {
-                "name": arg.name,
-                "position": position,
-                "length": CCode(arg.c_length()),
-                "unit": CCode(arg.unit),
-                "doc": CCode(arg.doc),
-                "output": arg.name in spec.outputs,
-            }
-        )
+    args = [argument_context(a, k, a.name in spec.outputs) for k, a in enumerate(spec.args(ARGS), start=1)]
     own = kernels.get(spec.name)
     joints = own is None or "q_arms" not in own.unused
     plan = ["ik"] + ([spec.name] if own is not None else [])

@@ -10,34 +10,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from coopgen.contract import Arg
 from coopgen.control import CONTROLLERS, Controller
 from coopgen.objectspace.control import REFERENCE_INPUTS, object_simulation, object_step, step_table
 
 from .cell_controllers import step_extras
 from .printer import CCode
-from .render import c_signature
+from .render import argument_context, c_signature
 
 
 def length(size: str | int) -> str:
     """The C length of a signal's size ("n", "p" or a number)."""
     return {"n": "N", "p": "P"}.get(size, str(size)) if isinstance(size, str) else str(size)
-
-
-def _arg(arg: Arg, position: int, output: bool) -> dict[str, Any]:
-    return {
-        "name": arg.name,
-        "position": position,
-        "length": CCode(arg.c_length()),
-        "unit": CCode(arg.unit),
-        "doc": CCode(arg.doc),
-        "output": output,
-        "flag": arg.flag,
-        "nullable": arg.nullable,
-        "array": arg.array,
-        "integer": arg.integer,
-        "fill": CCode("-HUGE_VAL" if arg.name.endswith("_lo") else "HUGE_VAL"),
-    }
 
 
 def _outputs(law: type[Controller]) -> list[dict[str, Any]]:
@@ -55,7 +38,7 @@ def simulator(prefix: str, law: type[Controller]) -> dict[str, Any]:
     """Everything ``cell_simulate.c.jinja`` needs for ``law``'s simulator."""
     spec, table = object_simulation(law)
     step = object_step(law)
-    args = [_arg(a, k, a.name in spec.outputs) for k, a in enumerate(spec.args(table), start=1)]
+    args = [argument_context(a, k, a.name in spec.outputs) for k, a in enumerate(spec.args(table), start=1)]
     position = {a["name"]: a for a in args}
     state = law.state.name if law.state is not None else None
     own, gains = [], 0

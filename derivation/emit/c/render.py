@@ -101,27 +101,30 @@ def _ctype_label(arg: Arg, output: bool) -> str:
     return CCode("function" if arg.function is not None else "double")
 
 
+def argument_context(arg: Arg, position: int, output: bool) -> dict[str, Any]:
+    """What the templates know of one argument of a public function (its position counts from 1,
+    as the error codes -k do)."""
+    return {
+        "name": arg.name,
+        "position": position,
+        "length": CCode(arg.c_length()),
+        "unit": CCode(arg.unit),
+        "doc": CCode(arg.doc),
+        "output": output,
+        "flag": arg.flag,
+        "nullable": arg.nullable,
+        "array": arg.array,
+        "integer": arg.integer,
+        "ctype": _ctype_label(arg, output),
+        "fill": CCode("-HUGE_VAL" if arg.name.endswith("_lo") else "HUGE_VAL"),  # a NULL box's corner
+    }
+
+
 def _function(
     prefix: str, spec: FunctionSpec, table: dict[str, Arg], kernels: dict[str, Kernel], plan: list[str],
     controller: str | None, form: str, closure: bool,
 ) -> dict[str, Any]:  # fmt: skip
-    args = []
-    for position, arg in enumerate(spec.args(table), start=1):
-        output = arg.name in spec.outputs
-        args.append(
-            {
-                "name": arg.name,
-                "position": position,
-                "length": CCode(arg.c_length()),
-                "unit": CCode(arg.unit),
-                "doc": CCode(arg.doc),
-                "output": output,
-                "flag": arg.flag,
-                "nullable": arg.nullable,
-                "array": arg.array,
-                "ctype": _ctype_label(arg, output),
-            }
-        )
+    args = [argument_context(a, k, a.name in spec.outputs) for k, a in enumerate(spec.args(table), start=1)]
     trig = sorted({t for k in plan for t in kernels[k].trig}, key=lambda t: (t[1], t[0]))
     ops = f"{len(trig)} sin/cos calls (once per call); " if form != "casadi" else ""
     ops += "; ".join(f"{k}: {ops_summary(kernels[k].ops)}" for k in plan)
