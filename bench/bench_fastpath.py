@@ -115,6 +115,10 @@ def whole_run(quick: bool) -> dict:
     c_time = best_of(
         lambda: simulate(arm, ref, ctrl, plant="nominal", duration=duration, dt=DT), 3 if quick else 7
     )
+    # the same work as the MuJoCo loop: the law once per step, held over the four RK4 stages
+    run = {"plant": "nominal", "duration": duration, "dt": DT, "control_rate": 1.0 / DT}
+    held_log = simulate(arm, ref, ctrl, **run)
+    held_time = best_of(lambda: simulate(arm, ref, ctrl, **run), 3 if quick else 7)
     mj_time, mj_q = mujoco_loop(arm, ref, ctrl, steps)
     e_c, e_mj = np.abs(c_log.e).max(), np.abs(ref.q[::2] - mj_q).max()
     if not (e_mj < 2 * e_c + 1e-4 and e_c < 2 * e_mj + 1e-4):
@@ -126,6 +130,8 @@ def whole_run(quick: bool) -> dict:
         "mujoco_casadi_y_s": casadi_time, "ratio_casadi_y": c_time / casadi_time,
         "max_error_c_rad": float(e_c), "max_error_mujoco_rad": float(e_mj),
         "max_q_difference_rad": float(np.abs(c_log.q - mj_q).max()),
+        "c_held_s": held_time, "ratio_held": held_time / mj_time,
+        "max_q_difference_held_rad": float(np.abs(held_log.q - mj_q).max()),
     }  # fmt: skip
 
 
@@ -217,6 +223,11 @@ GOALS = [
     ("whole run in C / MuJoCo-stepped loop, Y on the C backend", lambda r: r["whole_run"]["ratio"], 0.01),
     ("the same, Y on the CasADi backend", lambda r: r["whole_run"]["ratio_casadi_y"], 0.01),
     (
+        "whole run in C, the law once per step as in the MuJoCo loop / that loop (Y on C)",
+        lambda r: r["whole_run"]["ratio_held"],
+        0.01,
+    ),
+    (
         "Model.Y (C, from Python) / Pinocchio's regressor (from Python)",
         lambda r: r["calls"]["Y"]["ratio"],
         1.0,
@@ -238,6 +249,9 @@ def report(r: dict) -> str:
         f"MuJoCo-stepped, Y on the C backend {w['mujoco_s']:.2f} s (ratio {w['ratio']:.2g}), Y on the CasADi "
         f"backend {w['mujoco_casadi_y_s']:.2f} s (ratio {w['ratio_casadi_y']:.2g}); max |e| "
         f"{w['max_error_c_rad']:.2g} rad (C), {w['max_error_mujoco_rad']:.2g} rad (MuJoCo)",
+        f"  the C with the law once per step, held over the step as in the MuJoCo loop: "
+        f"{w['c_held_s'] * 1e3:.1f} ms (ratio {w['ratio_held']:.2g}); max |q - q_MuJoCo| "
+        f"{w['max_q_difference_held_rad']:.2g} rad",
         "",
         "| call from Python | coopgen C | Pinocchio | ratio |",
         "|---|---|---|---|",

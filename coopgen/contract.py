@@ -325,8 +325,8 @@ RUN_ARGS: dict[str, Arg] = _args(
         "controller's torque clipped to +-effort (before the friction), or NULL: no clip", nullable=True),
     Arg("dt", (), "s", "the RK4 step, > 0"),
     Arg("steps", (), "", "number of RK4 steps, >= 1", integer=True),
-    Arg("hold", (), "", "the control is sampled every hold steps and held (zero-order); 1: at every "
-        "RK4 stage", integer=True),
+    Arg("hold", (), "", "the control is sampled every hold steps and held (zero-order), >= 1; 0: the "
+        "control at every RK4 stage", integer=True),
     Arg("decimation", (), "", "the log keeps every decimation-th step, >= 1", integer=True),
     Arg("error_bound", (), "rad", "the run stops when some |e_i| exceeds this, > 0 (INFINITY: never)"),
     Arg("log_q", ("rows", "n"), "rad or m", "joint positions at the logged steps"),

@@ -85,6 +85,36 @@ def test_c_equals_the_python_loop_when_disturbed_and_sampled(model, kind):
     assert np.all(held == held[:, :1, :])
 
 
+def test_a_control_rate_of_one_per_step_samples_once_per_step(model):
+    """control_rate = 1/dt: the law once per step, held over its four RK4 stages (a controller at
+    the step's rate, as a MuJoCo loop runs it), the same on every engine, and not the continuous
+    law evaluated at every stage."""
+    ctrl = paper_controller(model, "adaptive", "line")
+    args = {"duration": 0.05, "dt": 1e-3, "plant": "table2"}
+    runs = {
+        e: simulate(model, paper_path("line"), ctrl, engine=e, control_rate=1e3, **args)
+        for e in ("c", "casadi", "python")
+    }
+    assert_same_log(runs["c"], runs["python"])
+    assert_same_log(runs["casadi"], runs["python"])
+    log = runs["c"]
+    pi, dt = model.param_sets["table2"], 1e-3
+
+    def f(x: np.ndarray) -> np.ndarray:  # the plant under the torque held from t = 0
+        return np.concatenate([x[3:], model.forward_dynamics(x[:3], x[3:], log.tau[0], pi)])
+
+    x0 = np.concatenate([log.q[0], log.qd[0]])
+    k1 = f(x0)
+    k2 = f(x0 + dt / 2 * k1)
+    k3 = f(x0 + dt / 2 * k2)
+    k4 = f(x0 + dt * k3)
+    x1 = x0 + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    assert np.abs(np.concatenate([log.q[1], log.qd[1]]) - x1).max() < 1e-12
+    continuous = simulate(model, paper_path("line"), ctrl, engine="c", **args)
+    assert np.array_equal(log.tau[0], continuous.tau[0])  # the same law at t = 0
+    assert np.abs(log.qd[1] - continuous.qd[1]).max() > 1e-9  # then another run
+
+
 @pytest.mark.parametrize("path, kind", CASES)
 def test_c_equals_the_casadi_engine_over_the_whole_paper_cases(model, refs, path, kind):
     ctrl = paper_controller(model, kind, path)
@@ -187,13 +217,13 @@ def _run_args(model, steps: int = 20) -> dict:
         "ref": np.tile(np.concatenate([model.q_nominal, np.zeros(2 * n)]), (grid, 1)), "dist": None,
         "plant_pi": model.param_sets["table2"], "friction": 0.0, "friction_speed": 0.01, "effort": None,
         "dt": 1e-3,
-        "steps": steps, "hold": 1, "decimation": 1, "error_bound": 0.5,
+        "steps": steps, "hold": 0, "decimation": 1, "error_bound": 0.5,
     }  # fmt: skip
 
 
 @pytest.mark.parametrize(
     "name, value",
-    [("steps", 0), ("hold", 0), ("decimation", -1), ("dt", 0.0), ("dt", np.nan), ("friction", 1.5),
+    [("steps", 0), ("hold", -1), ("decimation", -1), ("dt", 0.0), ("dt", np.nan), ("friction", 1.5),
      ("friction_speed", 0.0), ("error_bound", 0.0), ("error_bound", np.nan), ("ref", np.nan),
      ("q0", np.inf), ("plant_pi", np.nan), ("kpi", 0.0), ("pi_lo", None), ("effort", -1.0),
      ("effort", np.nan)],

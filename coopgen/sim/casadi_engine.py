@@ -94,13 +94,13 @@ def run_casadi(
     unexpected error, with every step before it."""
     n = s.model.n
     nc = len(s.ctrl.initial_state())
-    sampled = hold > 1
+    sampled = hold > 0
     step = step_function(s, dt, sampled)
     nx = len(x0)
     # Per step k: the reference and disturbance at t_k, t_k + dt/2, t_k + dt (grid rows 2k, 2k+1, 2k+2).
     refs = np.hstack([R[0:-1:2], R[1::2], R[2::2]])  # (N, 9n)
     dists = np.hstack([d[0:-1:2], d[1::2], d[2::2]])
-    flags = (np.arange(steps) % hold == 0).astype(float)
+    flags = (np.arange(steps) % max(hold, 1) == 0).astype(float)
     chunk = min(CHUNK, steps)
     fold = step.mapaccum("closed_loop", chunk, [0], [0])
     z = np.concatenate([x0, np.zeros(n + nc)]) if sampled else x0

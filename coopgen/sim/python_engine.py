@@ -78,7 +78,7 @@ def run_python(
     try:
         for k in range(steps):
             j = 2 * k
-            if hold > 1 and k % hold == 0:
+            if hold > 0 and k % hold == 0:
                 out = control(x, j)
                 held = (out.tau, out.rate)
             V, sg = outputs(x, j)

@@ -67,8 +67,10 @@ def reference_times(duration: float, dt: float) -> tuple[int, Array]:
 
 
 def _hold(control_rate: float | None, dt: float) -> int:
+    """Steps per control sample (a zero-order hold; 1 at control_rate = 1/dt, the control once per
+    step), or 0 for no sampling: the control at every RK4 stage."""
     if control_rate is None:
-        return 1
+        return 0
     rate = as_scalar(control_rate, "control_rate")
     if not rate > 0:
         raise InputError(f"control_rate: expected a positive rate in Hz, got {control_rate!r}")

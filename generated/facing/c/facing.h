@@ -311,7 +311,8 @@ int facing_computed_torque_step(const double *q, const double *qd, const double 
  *   17 steps          in  int
  *        number of RK4 steps, >= 1
  *   18 hold           in  int
- *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *        the control is sampled every hold steps and held (zero-order), >= 1; 0: the control at
+ *        every RK4 stage
  *   19 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
  *   20 error_bound    in  double
@@ -393,7 +394,8 @@ int facing_simulate_adaptive(const double *q0, const double *qd0, const double *
  *   17 steps          in  int
  *        number of RK4 steps, >= 1
  *   18 hold           in  int
- *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *        the control is sampled every hold steps and held (zero-order), >= 1; 0: the control at
+ *        every RK4 stage
  *   19 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
  *   20 error_bound    in  double
@@ -472,7 +474,8 @@ int facing_simulate_robust(const double *q0, const double *qd0, const double *pi
  *   14 steps          in  int
  *        number of RK4 steps, >= 1
  *   15 hold           in  int
- *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *        the control is sampled every hold steps and held (zero-order), >= 1; 0: the control at
+ *        every RK4 stage
  *   16 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
  *   17 error_bound    in  double

@@ -305,7 +305,8 @@ int panda_computed_torque_step(const double *q, const double *qd, const double *
  *   17 steps          in  int
  *        number of RK4 steps, >= 1
  *   18 hold           in  int
- *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *        the control is sampled every hold steps and held (zero-order), >= 1; 0: the control at
+ *        every RK4 stage
  *   19 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
  *   20 error_bound    in  double
@@ -387,7 +388,8 @@ int panda_simulate_adaptive(const double *q0, const double *qd0, const double *p
  *   17 steps          in  int
  *        number of RK4 steps, >= 1
  *   18 hold           in  int
- *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *        the control is sampled every hold steps and held (zero-order), >= 1; 0: the control at
+ *        every RK4 stage
  *   19 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
  *   20 error_bound    in  double
@@ -466,7 +468,8 @@ int panda_simulate_robust(const double *q0, const double *qd0, const double *pi0
  *   14 steps          in  int
  *        number of RK4 steps, >= 1
  *   15 hold           in  int
- *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *        the control is sampled every hold steps and held (zero-order), >= 1; 0: the control at
+ *        every RK4 stage
  *   16 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
  *   17 error_bound    in  double

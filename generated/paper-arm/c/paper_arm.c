@@ -1156,7 +1156,7 @@ static int adaptive_sim_rate(const struct adaptive_gains *g, const struct sim_ru
 }
 
 /* The adaptive run from x: at step k the law is evaluated at x_k (sampled and held every `hold`
- * steps when hold > 1), logged row k written, and one RK4 step taken to x_{k+1}, which is then put
+ * steps when hold >= 1; at every RK4 stage when hold is 0), logged row k written, and one RK4 step taken to x_{k+1}, which is then put
  * back where the law's flow keeps it and checked. */
 static int adaptive_sim_loop(const struct adaptive_gains *g, const struct sim_run *run, double *x,
                            const struct sim_log *log, int *stopped_at)
@@ -1168,7 +1168,7 @@ static int adaptive_sim_loop(const struct adaptive_gains *g, const struct sim_ru
     const double *tau0 = tau, *rate0 = rate;
     int k, i, err;
     for (k = 0;; ++k) {
-        const int j = 2 * k, sampled = run->hold > 1, row = k / run->decimation;
+        const int j = 2 * k, sampled = run->hold > 0, row = k / run->decimation;
         const int logged = k % run->decimation == 0, sample = sampled && k % run->hold == 0 && k < run->steps;
         const double *r = run->ref + 3 * N * j;
         *stopped_at = k;
@@ -1250,7 +1250,7 @@ int paper_arm_simulate_adaptive(const double *q0, const double *qd0, const doubl
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
         return -17;
     }
-    if (!(hold >= 1)) {
+    if (!(hold >= 0)) {
         return -18;
     }
     if (!(decimation >= 1)) {
@@ -1402,7 +1402,7 @@ static int robust_sim_rate(const struct robust_gains *g, const struct sim_run *r
 }
 
 /* The robust run from x: at step k the law is evaluated at x_k (sampled and held every `hold`
- * steps when hold > 1), logged row k written, and one RK4 step taken to x_{k+1}, which is then put
+ * steps when hold >= 1; at every RK4 stage when hold is 0), logged row k written, and one RK4 step taken to x_{k+1}, which is then put
  * back where the law's flow keeps it and checked. */
 static int robust_sim_loop(const struct robust_gains *g, const struct sim_run *run, double *x,
                          const struct sim_log *log, int *stopped_at)
@@ -1414,7 +1414,7 @@ static int robust_sim_loop(const struct robust_gains *g, const struct sim_run *r
     const double *tau0 = tau, *rate0 = rate;
     int k, i, err;
     for (k = 0;; ++k) {
-        const int j = 2 * k, sampled = run->hold > 1, row = k / run->decimation;
+        const int j = 2 * k, sampled = run->hold > 0, row = k / run->decimation;
         const int logged = k % run->decimation == 0, sample = sampled && k % run->hold == 0 && k < run->steps;
         const double *r = run->ref + 3 * N * j;
         *stopped_at = k;
@@ -1495,7 +1495,7 @@ int paper_arm_simulate_robust(const double *q0, const double *qd0, const double 
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
         return -17;
     }
-    if (!(hold >= 1)) {
+    if (!(hold >= 0)) {
         return -18;
     }
     if (!(decimation >= 1)) {
@@ -1643,7 +1643,7 @@ static int computed_torque_sim_rate(const struct computed_torque_gains *g, const
 }
 
 /* The computed_torque run from x: at step k the law is evaluated at x_k (sampled and held every `hold`
- * steps when hold > 1), logged row k written, and one RK4 step taken to x_{k+1}, which is then put
+ * steps when hold >= 1; at every RK4 stage when hold is 0), logged row k written, and one RK4 step taken to x_{k+1}, which is then put
  * back where the law's flow keeps it and checked. */
 static int computed_torque_sim_loop(const struct computed_torque_gains *g, const struct sim_run *run, double *x,
                                   const struct sim_log *log, int *stopped_at)
@@ -1655,7 +1655,7 @@ static int computed_torque_sim_loop(const struct computed_torque_gains *g, const
     const double *tau0 = tau, *rate0 = rate;
     int k, i, err;
     for (k = 0;; ++k) {
-        const int j = 2 * k, sampled = run->hold > 1, row = k / run->decimation;
+        const int j = 2 * k, sampled = run->hold > 0, row = k / run->decimation;
         const int logged = k % run->decimation == 0, sample = sampled && k % run->hold == 0 && k < run->steps;
         const double *r = run->ref + 3 * N * j;
         *stopped_at = k;
@@ -1733,7 +1733,7 @@ int paper_arm_simulate_computed_torque(const double *q0, const double *qd0, cons
     if (!(steps >= 1 && steps <= SIM_MAX_STEPS)) {
         return -14;
     }
-    if (!(hold >= 1)) {
+    if (!(hold >= 0)) {
         return -15;
     }
     if (!(decimation >= 1)) {

@@ -303,7 +303,8 @@ int planar_2link_computed_torque_step(const double *q, const double *qd, const d
  *   17 steps          in  int
  *        number of RK4 steps, >= 1
  *   18 hold           in  int
- *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *        the control is sampled every hold steps and held (zero-order), >= 1; 0: the control at
+ *        every RK4 stage
  *   19 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
  *   20 error_bound    in  double
@@ -385,7 +386,8 @@ int planar_2link_simulate_adaptive(const double *q0, const double *qd0, const do
  *   17 steps          in  int
  *        number of RK4 steps, >= 1
  *   18 hold           in  int
- *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *        the control is sampled every hold steps and held (zero-order), >= 1; 0: the control at
+ *        every RK4 stage
  *   19 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
  *   20 error_bound    in  double
@@ -465,7 +467,8 @@ int planar_2link_simulate_robust(const double *q0, const double *qd0, const doub
  *   14 steps          in  int
  *        number of RK4 steps, >= 1
  *   15 hold           in  int
- *        the control is sampled every hold steps and held (zero-order); 1: at every RK4 stage
+ *        the control is sampled every hold steps and held (zero-order), >= 1; 0: the control at
+ *        every RK4 stage
  *   16 decimation     in  int
  *        the log keeps every decimation-th step, >= 1
  *   17 error_bound    in  double
