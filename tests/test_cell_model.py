@@ -124,3 +124,12 @@ def test_the_joint_space_loop_and_scenarios_refuse_a_cell_by_name(model, tmp_pat
     assert 'kind = "cell"' in err
     assert f"coopgen simulate --system {model.name}" in err
     assert not (tmp_path / "run").exists()
+
+
+def test_info_names_a_cells_coordinates_and_joints(model, capsys) -> None:
+    from coopgen.cli import main
+
+    assert main(["info", str(model.folder)]) == 0
+    first, *rest = capsys.readouterr().out.splitlines()
+    assert f"x {model.nx} / xi {model.n} coordinates" in first and f"{model.m} arm joints" in first
+    assert any(line.startswith("arm joints =") for line in rest)

@@ -17,7 +17,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     model = load_model(args.system)
-    print(f"{model.name} ({model.kind}, {model.folder}): {model.n} joints, {model.n_params} parameters")
+    size = (
+        f"x {model.nx} / xi {model.n} coordinates (the object's pose, postures), {model.m} arm joints"
+        if model.kind == "cell"
+        else f"{model.n} joints"
+    )
+    print(f"{model.name} ({model.kind}, {model.folder}): {size}, {model.n_params} parameters")
     print(f"parameters: {', '.join(model.param_names)}")
     print(f"parameter sets: {', '.join(model.param_sets)}")
     print(f"base (identifiable) parameters ({len(model.base_parameters)}):")
