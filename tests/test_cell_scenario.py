@@ -89,6 +89,7 @@ def test_the_log_is_the_library_run(ur5) -> None:
             "field 'disturbances' = {'friction_percent': 3.0}: unknown field",
         ),
         ({"kind": "box"}, "field 'kind' = 'box': expected one of 'arm', 'cell'"),
+        ({"dt": 1e-12}, "is 50000000000 steps, more than 1000000 in one run"),
         (
             {"kind": None},
             "field 'internal' = [20.0, 0.0, 0.0, 0.0, 0.0, 0.0]: unknown field",

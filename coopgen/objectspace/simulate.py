@@ -25,6 +25,7 @@ from ..arrays import as_vector
 from ..backends.c import ERR_NO_CLOSURE
 from ..control import CASADI, NUMPY, resolve_parameters
 from ..errors import InputError
+from ..sim.simulate import MAX_STEPS
 from .control import ObjectSpace, object_simulation
 from .geometry import quaternion_matrix
 from .reference import ObjectReference, PosePath, object_reference
@@ -168,6 +169,11 @@ def simulate_cell(
     steps = int(round(T / dt))
     if not (np.isfinite(dt) and dt > 0 and steps >= 1 and abs(steps * dt - T) < 1e-9 * T):
         raise InputError(f"dt, duration: {T!r} s is not a positive whole number of steps dt = {dt!r} s")
+    if steps > MAX_STEPS:
+        raise InputError(
+            f"dt, duration: {T!r} s / {dt!r} s is {steps} steps, more than {MAX_STEPS} in one run (the log "
+            "keeps every step): take a larger dt or a shorter duration"
+        )
     y = as_vector(internal, 6, "internal")
     grid = np.arange(2 * steps + 1) * (dt / 2)
     ref = object_reference(path, model.x_nominal[7:], grid)
