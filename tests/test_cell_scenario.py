@@ -77,7 +77,12 @@ def test_the_log_is_the_library_run(ur5) -> None:
             {"path.turn": 3.0},
             "field 'path.turn' = 3.0: unknown field; expected one of kind, lift, turn_deg, times",
         ),
-        ({"path.times": [1.0, 2.0]}, "field 'path.times' = [1.0, 2.0]: expected 3 positive durations"),
+        ({"path.times": [1.0, 2.0]}, "field 'path.times' = [1.0, 2.0]: expected 3 durations (s) of at least"),
+        ({"path.times": [1e-300, 1.0, 1.0]}, "field 'path.times' = [1e-300, 1.0, 1.0]: expected 3 durations"),
+        (
+            {"path.lift": 1e6},
+            "path: the object's pose at t = 0.010 s, [0.5, 0.0, 1.4406] m, is out of the cell's reach",
+        ),
         ({"internal": [1.0, 2.0]}, "field 'internal' = [1.0, 2.0]: expected 6 numbers"),
         ({"plant.kind": "gazebo"}, "field 'plant.kind' = 'gazebo': expected one of 'own', 'mujoco'"),
         ({"adaptive.kpi": -1.0}, "field 'adaptive.kpi' = -1.0: expected shape (130,), got ()"),

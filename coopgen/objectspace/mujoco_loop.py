@@ -28,7 +28,7 @@ from ..plants.mujoco_urdf import import_mujoco
 from .control import ObjectSpace
 from .geometry import axis_angle, quaternion_matrix
 from .reference import PosePath, object_reference
-from .simulate import CellLog, arm_quantities
+from .simulate import CellLog, arm_quantities, check_reach
 
 if TYPE_CHECKING:
     from .model import CellModel
@@ -164,6 +164,7 @@ def run_mujoco(
     steps = int(round(T / dt))
     t = np.arange(steps + 1) * dt
     ref = object_reference(path, model.x_nominal[7:], t)
+    check_reach(model, ref)
     plant = CellPlant(model, dt)
     plant.start(ref.x[0])
     state = ctrl.initial_state()

@@ -28,6 +28,7 @@ from ..errors import InputError
 from ..sim.simulate import MAX_STEPS
 from .control import ObjectSpace, object_simulation
 from .geometry import quaternion_matrix
+from .model import CLOSURE_TOL
 from .reference import ObjectReference, PosePath, object_reference
 
 if TYPE_CHECKING:
@@ -177,6 +178,7 @@ def simulate_cell(
     y = as_vector(internal, 6, "internal")
     grid = np.arange(2 * steps + 1) * (dt / 2)
     ref = object_reference(path, model.x_nominal[7:], grid)
+    check_reach(model, ref)
     start = ref.x[0] if x0 is None else as_vector(x0, model.nx, "x0").copy()
     start[3:7] /= np.linalg.norm(start[3:7])  # both engines keep the quaternion at unit length
     loop = c_loop if chosen == "c" else casadi_loop
@@ -196,6 +198,22 @@ def simulate_cell(
 
 
 ENGINES = ("auto", "c", "casadi")
+REACH_CHECK = 0.01  # s: the reference's poses are checked to be in reach this often
+
+
+def check_reach(model: CellModel, ref: ObjectReference) -> None:
+    """An :class:`InputError` naming the first time the reference's pose is out of the cell's reach
+    (checked every REACH_CHECK s and at the end), before any run."""
+    stride = max(1, int(round(REACH_CHECK / max(ref.t[1] - ref.t[0], 1e-12)))) if len(ref.t) > 1 else 1
+    rows = np.unique(np.r_[np.arange(0, len(ref.t), stride), len(ref.t) - 1])
+    error = np.abs(batch(model, "cell_closure", ref.x[rows])[0]).max(axis=1)
+    bad = np.flatnonzero(~(error <= CLOSURE_TOL))
+    if len(bad):
+        k = rows[bad[0]]
+        raise InputError(
+            f"path: the object's pose at t = {ref.t[k]:.3f} s, {np.round(ref.x[k, :3], 4).tolist()} m, is "
+            f"out of the cell's reach (grasp error {error[bad[0]]:.3g}): the arms cannot hold both grasps"
+        )
 
 
 def cell_engine(model: CellModel, ctrl: ObjectSpace, engine: str) -> str:

@@ -89,9 +89,11 @@ def cell_scenario(model: CellModel, system: str | None = None) -> Scenario:
 def pose_path(sc: Scenario, model: CellModel) -> PosePath:
     table = sc.table("path")
     times = table.get("times", [2.0, 2.5, 2.0])
-    if len(times) != 3 or min(times) <= 0:
+    dt = float(sc.data["dt"])
+    if len(times) != 3 or min(times) < dt:
         raise ScenarioError(
-            f"{sc.source}: field 'path.times' = {shown(times)}: expected 3 positive durations (s)"
+            f"{sc.source}: field 'path.times' = {shown(times)}: expected 3 durations (s) of at least "
+            f"one step, dt = {dt:g} s"
         )
     x0 = model.x_nominal
     return lift_turn_set_down(
