@@ -71,15 +71,15 @@ def _joints(sc: Scenario) -> str:
     return str(len(points[0])) if points else "not 3"
 
 
-# the flags a cell scenario takes (its path is the object's pose path, its plant has no friction,
-# payload or torque disturbance: give the other fields with --set)
-CELL_FLAGS = ("controller", "duration", "dt", "plant", "lam", "kd", "no_projection", "norm_bound")
+# the flags a cell scenario does not take (its path is the object's pose path, its plant has no
+# friction, payload or torque disturbance): the others mean there what they mean for an arm
 ARM_ONLY = ("path", "waypoints", "T", "control_rate", "friction", "payload", "torque_disturbance",
             "saturate", "error_bound")  # fmt: skip
 
 
 def cell_flag_values(args: argparse.Namespace, sc: Scenario) -> dict[str, Any]:
-    """{dotted field: value} of the flags a cell scenario takes; any other flag is refused."""
+    """:func:`flag_values` of a cell scenario, whose fields the joint-space-only flags do not name:
+    any of those given is refused."""
     for name in ARM_ONLY:
         if getattr(args, name) not in (None, False, []):
             flag = "--" + name.replace("_", "-")
@@ -87,20 +87,4 @@ def cell_flag_values(args: argparse.Namespace, sc: Scenario) -> dict[str, Any]:
                 f"{flag}: not a field of a cell scenario ({sc.data['system']!r} runs in object space); "
                 "its fields are set with --set, e.g. --set path.lift=0.1"
             )
-    controller = args.controller or sc.controller
-    simple = {
-        "controller": args.controller,
-        "duration": args.duration,
-        "dt": args.dt,
-        f"{controller}.lam": args.lam,
-        f"{controller}.kd": args.kd,
-    }
-    out: dict[str, Any] = {k: v for k, v in simple.items() if v is not None}
-    if args.plant is not None:
-        out["plant.parameters"] = _set_or_numbers(args.plant)
-        out["plant.scale"] = None
-    if args.no_projection:
-        out.update({"adaptive.pi_lo": None, "adaptive.pi_hi": None})
-    if args.norm_bound:
-        out["robust.norm_bound"] = True
-    return out
+    return flag_values(args, sc)
