@@ -27,6 +27,11 @@ Dim = int | str  # a number, or "n", "p", "m", "nx", "nw", or one of RUN_DIMS
 RUN_DIMS = {"grid": "(2 * steps + 1)", "rows": "(steps / decimation + 1)"}
 
 
+def c_dim(d: Dim) -> str:
+    """One dimension as C writes it: a number, the header's macro (N, P, M, NX, NW) or a run's count."""
+    return str(d) if isinstance(d, int) else RUN_DIMS.get(d, d.upper())
+
+
 def run_sizes(steps: int, decimation: int) -> dict[str, int]:
     """The values of :data:`RUN_DIMS` for a run of ``steps`` steps logged every ``decimation``."""
     return {"grid": 2 * steps + 1, "rows": steps // decimation + 1}
@@ -62,7 +67,7 @@ class Arg:
 
     def c_length(self) -> str:
         """The number of doubles in C, in the header's macros N, P and M and the run's counts."""
-        parts = [str(d) if isinstance(d, int) else RUN_DIMS.get(d, d.upper()) for d in self.shape]
+        parts = [c_dim(d) for d in self.shape]
         return " * ".join(parts) if parts else "1"
 
 

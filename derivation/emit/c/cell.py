@@ -16,7 +16,7 @@ from typing import Any
 
 import casadi as ca
 
-from coopgen.contract import ARGS, CELL_FUNCTIONS, FunctionSpec
+from coopgen.contract import ARGS, CELL_FUNCTIONS, FunctionSpec, c_dim
 from coopgen.control import CONTROLLERS, Controller
 from coopgen.objectspace.control import object_step, step_table
 
@@ -24,7 +24,7 @@ from ...derive.object_functions import CellSymbols, cell_outputs
 from ...derive.object_ik import arm_joints
 from ...derive.system import DerivedSystem
 from .cell_controllers import controller_kernels, step_extras
-from .cell_run import length, simulators
+from .cell_run import simulators
 from .kernels import Kernel, casadi_kernel
 from .printer import CCode, c_double, ops_summary, wrap_declaration
 from .render import FOLDER, argument_context, c_prefix, c_signature, environment, escape_context
@@ -62,8 +62,7 @@ def cell_kernels(sys: DerivedSystem) -> dict[str, Kernel]:
         ins = [(a, symbols[a]) for a in spec.inputs] + [("q_arms", q_arms)]
         outs = [(o, outputs[spec.name][o]) for o in spec.outputs]
         kernels[spec.name] = cell_kernel(spec.name, ins, outs)
-    for name, (kernel, _) in controller_kernels(cell, q_arms, qs, cell_kernel).items():
-        kernels[name] = kernel
+    kernels.update(controller_kernels(cell, q_arms, qs, cell_kernel))
     return kernels
 
 
@@ -76,7 +75,7 @@ def _controller(prefix: str, law: type[Controller], kernels: dict[str, Kernel]) 
         "summary": CCode(spec.summary),
         "args": args,
         "kernel": spec.name,
-        "extras": [{"name": name, "length": CCode(length(size))} for name, size in step_extras(law)],
+        "extras": [{"name": name, "length": CCode(c_dim(size))} for name, size in step_extras(law)],
         "targets": [f"r_{o}" for o in spec.outputs] + [f"x_{name}" for name, _ in step_extras(law)],
         "ops": CCode(ops_summary(kernels[spec.name].ops)),
     }

@@ -52,9 +52,8 @@ def step_extras(law: type[Controller]) -> list[tuple[str, str]]:
     return extras + [(s.name, s.size) for s in law.signals if s.name not in spec.outputs]
 
 
-def controller_kernels(cell: Cell, q_arms: ca.SX, qs: list[ca.SX], kernel) -> dict[str, tuple[Kernel, dict]]:
-    """For each law: its step kernel, its Lyapunov and (with a state) projection kernels, each
-    with what the public functions need (the flags among its inputs)."""
+def controller_kernels(cell: Cell, q_arms: ca.SX, qs: list[ca.SX], kernel) -> dict[str, Kernel]:
+    """For each law: its step kernel, its Lyapunov and (with a state) projection kernels."""
     sizes = {"n": cell.n, "p": cell.n_params, "nx": cell.nx, "m": cell.m, "nw": cell.n_wrench}
     out = {}
     for law in CONTROLLERS.values():
@@ -85,18 +84,15 @@ def controller_kernels(cell: Cell, q_arms: ca.SX, qs: list[ca.SX], kernel) -> di
             outputs = tuple(ca.if_else(on, b, a) for a, b in zip(variants[0], variants[1]))
         names = list(spec.outputs) + [name for name, _ in step_extras(law)]
         ins = [(a, syms[a]) for a in spec.inputs] + [("q_arms", q_arms)]
-        out[spec.name] = (kernel(spec.name, ins, list(zip(names, outputs))), {"flags": flags})
+        out[spec.name] = kernel(spec.name, ins, list(zip(names, outputs)))
         plant_pi = ca.SX.sym("plant_pi", cell.n_params)
         arms = motions(cell, syms["x"], qs, syms["xi"])
         Lam = dynamics(cell, syms["x"], arms, syms["xi"], plant_pi)["Lambda"]
         V = laws[0].lyapunov(CASADI, Lam, syms["x"], syms["xi"], ref, state, plant_pi)
         ins = [(a, syms[a]) for a in spec.inputs] + [("plant_pi", plant_pi), ("q_arms", q_arms)]
-        out[f"{spec.name}_lyapunov"] = (kernel(f"{spec.name}_lyapunov", ins, [("V", V)]), {"flags": flags})
+        out[f"{spec.name}_lyapunov"] = kernel(f"{spec.name}_lyapunov", ins, [("V", V)])
         if law.state is not None:
             own = [(a, syms[a]) for a in spec.inputs[len(REFERENCE_INPUTS) :]]
             projected = laws[0].project(CASADI, state)
-            out[f"{spec.name}_project"] = (
-                kernel(f"{spec.name}_project", own, [("projected", projected)]),
-                {"flags": flags},
-            )
+            out[f"{spec.name}_project"] = kernel(f"{spec.name}_project", own, [("projected", projected)])
     return out

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from coopgen.contract import c_dim
 from coopgen.control import CONTROLLERS, Controller
 from coopgen.objectspace.control import REFERENCE_INPUTS, object_simulation, object_step, step_table
 
@@ -18,15 +19,10 @@ from .printer import CCode
 from .render import argument_context, c_signature
 
 
-def length(size: str | int) -> str:
-    """The C length of a signal's size ("n", "p" or a number)."""
-    return {"n": "N", "p": "P"}.get(size, str(size)) if isinstance(size, str) else str(size)
-
-
 def _outputs(law: type[Controller]) -> list[dict[str, Any]]:
     """The step kernel's outputs in order, each with its length and offset in the buffer."""
     spec, table = object_step(law), step_table(law)
-    sizes = [(o, table[o].c_length()) for o in spec.outputs] + [(n, length(s)) for n, s in step_extras(law)]
+    sizes = [(o, table[o].c_length()) for o in spec.outputs] + [(n, c_dim(s)) for n, s in step_extras(law)]
     out, offset = [], []
     for name, size in sizes:
         out.append({"name": name, "length": CCode(size), "offset": CCode(" + ".join(offset) or "0")})
@@ -51,7 +47,7 @@ def simulator(prefix: str, law: type[Controller]) -> dict[str, Any]:
     outputs = _outputs(law)
     where = {o["name"]: o for o in outputs}
     logged = [
-        {"log": f"log_{s.name}", "length": CCode(length(s.size)), "offset": where[s.name]["offset"]}
+        {"log": f"log_{s.name}", "length": CCode(c_dim(s.size)), "offset": where[s.name]["offset"]}
         for s in law.signals
     ]
     return {
@@ -63,7 +59,7 @@ def simulator(prefix: str, law: type[Controller]) -> dict[str, Any]:
         "pos": {a["name"]: a["position"] for a in args},
         "own": own,
         "gains": max(gains, 1),
-        "state": {"name": state, "length": CCode(length(law.state.size))} if state else None,
+        "state": {"name": state, "length": CCode(c_dim(law.state.size))} if state else None,
         "rate_offset": where["rate"]["offset"] if state else None,
         "outputs": outputs,
         "width": CCode(" + ".join(o["length"] for o in outputs)),
