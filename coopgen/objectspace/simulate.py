@@ -226,7 +226,9 @@ def cell_engine(model: CellModel, ctrl: ObjectSpace, engine: str) -> str:
         why = f"the model is loaded with backend {model.backend.name!r} (load it with backend='c')"
     if engine == "c" and why is not None:
         raise InputError(f"engine: 'c' cannot run {ctrl.name} on {model.name}: {why}")
-    return "casadi" if engine == "auto" and why is not None else ("c" if engine == "auto" else engine)
+    if engine == "auto":
+        return "casadi" if why is not None else "c"
+    return engine
 
 
 def c_loop(
